@@ -1,0 +1,69 @@
+"""Command line: ``avic-drake run NAME_OR_PATH [--output DIR]`` and ``avic-drake list``."""
+
+import argparse
+import pathlib
+import sys
+
+from avic_drake.control.fuzzy import FuzzyConfigError
+from avic_drake.control.impedance import ControllerConfigError
+from avic_drake.scenario import ScenarioError, builtin_scenarios, load_scenario
+
+#: Errors that are the user's input, reported in one line with exit code 2.
+USER_ERRORS = (ScenarioError, ControllerConfigError, FuzzyConfigError)
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="avic-drake",
+        description="Adaptive variable impedance control (Fuzzy-PI) for a trimming cell.",
+    )
+    commands = parser.add_subparsers(dest="command", required=True)
+    run = commands.add_parser("run", help="run every controller of a scenario")
+    run.add_argument("scenario", help="a built-in name (see `avic-drake list`) or a YAML file")
+    run.add_argument(
+        "--output", type=pathlib.Path, default=None, help="output folder (default: runs/NAME)"
+    )
+    run.add_argument(
+        "--duration", type=float, default=None, help="simulate only this long [s] (smoke runs)"
+    )
+    commands.add_parser("list", help="list the built-in scenarios")
+    return parser
+
+
+def run(
+    scenario: str, *, output: pathlib.Path | None = None, duration: float | None = None
+) -> pathlib.Path:
+    """Loads and runs ``scenario``, writes its outputs, prints its table; returns the folder."""
+    from avic_drake.outputs import format_metrics_table, write_outputs
+    from avic_drake.simulation import run_scenario
+
+    name, loaded = load_scenario(scenario)
+    if duration is not None and not duration > 0:
+        raise ScenarioError(f"--duration must be > 0, got {duration}")
+    output = output or pathlib.Path("runs") / name
+    result = run_scenario(name, loaded, duration=duration, progress=sys.stderr.isatty())
+    print(f"{name}: {loaded.description}")
+    print(format_metrics_table(result))
+    for path in write_outputs(result, output):
+        print(f"wrote {path}")
+    return output
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``avic-drake`` console script."""
+    args = _parser().parse_args(argv)
+    try:
+        if args.command == "list":
+            for name, path in builtin_scenarios().items():
+                _, scenario = load_scenario(str(path))
+                print(f"{name:<16} {scenario.description}")
+        else:
+            run(args.scenario, output=args.output, duration=args.duration)
+    except USER_ERRORS as e:
+        print(f"avic-drake: error: {e}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

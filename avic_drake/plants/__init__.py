@@ -1,0 +1,1 @@
+"""Multibody plant models of the robot trimming cell."""

@@ -1,0 +1,100 @@
+"""Runs a scenario: every controller on a fresh plant, logs and metrics."""
+
+import dataclasses
+import time
+
+import numpy as np
+from pydrake.common import RandomGenerator
+from pydrake.systems.analysis import Simulator
+
+from avic_drake.control.config import ControllerConfig
+from avic_drake.metrics import SegmentMetrics, segments_metrics
+from avic_drake.plants.reduced import MakeReducedSimulation
+from avic_drake.scenario import Scenario
+
+#: Columns every run's CSV log has, in this order.
+LOG_COLUMNS = (
+    "time",
+    "desired_force",
+    "measured_force",
+    "contact_force",
+    "damping",
+    "damping_force",
+    "mode",
+    "commanded_position",
+    "surface_position",
+)
+
+
+@dataclasses.dataclass
+class ControllerRun:
+    """One controller's run: its log columns, per-segment metrics and timing."""
+
+    name: str
+    columns: dict[str, np.ndarray]
+    segments: list[SegmentMetrics]
+    wall_time: float
+    real_time_factor: float
+    events: list[str] = dataclasses.field(default_factory=list)
+
+
+@dataclasses.dataclass
+class ScenarioRun:
+    """All controllers' runs of one scenario."""
+
+    name: str
+    scenario: Scenario
+    runs: list[ControllerRun]
+
+    def run(self, controller_name: str) -> ControllerRun:
+        for run in self.runs:
+            if run.name == controller_name:
+                return run
+        raise KeyError(controller_name)
+
+
+def simulate_controller(
+    scenario: Scenario, controller: ControllerConfig, *, duration: float | None = None
+) -> ControllerRun:
+    """Builds the scenario's plant around ``controller``, simulates it and measures it."""
+    duration = scenario.duration if duration is None else duration
+    simulation = MakeReducedSimulation(
+        environment=scenario.environment,
+        desired_force=scenario.desired_force,
+        sensor=scenario.sensor,
+        controller=controller,
+        period=scenario.control_period,
+    )
+    simulator = Simulator(simulation.diagram)
+    context = simulator.get_mutable_context()
+    simulation.diagram.SetRandomContext(context, RandomGenerator(scenario.random_seed))
+    simulation.SetInitialConditions(context, scenario.environment)
+    start = time.perf_counter()
+    simulator.AdvanceTo(duration)
+    wall = time.perf_counter() - start
+    columns = simulation.log.read(context)
+    columns = {name: columns[name] for name in LOG_COLUMNS}
+    starts = [t for t in scenario.segment_times if t < duration]
+    segments = segments_metrics(
+        columns["time"], columns["measured_force"], columns["desired_force"], starts, duration
+    )
+    return ControllerRun(
+        name=controller.name,
+        columns=columns,
+        segments=segments,
+        wall_time=wall,
+        real_time_factor=duration / wall if wall > 0 else float("inf"),
+    )
+
+
+def run_scenario(
+    name: str, scenario: Scenario, *, duration: float | None = None, progress: bool = False
+) -> ScenarioRun:
+    """Runs every controller of ``scenario`` (optionally shortened to ``duration``)."""
+    controllers = scenario.controllers
+    if progress:
+        from tqdm.auto import tqdm
+
+        controllers = tqdm(controllers, desc=name, unit="controller")
+    runs = [simulate_controller(scenario, c, duration=duration) for c in controllers]
+    return ScenarioRun(name=name, scenario=scenario, runs=runs)
