@@ -179,23 +179,77 @@ def test_nan_input_raises(wavg: FuzzyDampingInference) -> None:
 @pytest.mark.parametrize("sign", [1.0, -1.0])
 def test_damping_rises_as_error_shrinks(wavg, centroid, sign: float) -> None:
     errors = sign * np.linspace(X_E, 0.0, 301)  # |e_f| decreasing from X_e to 0
-    near = np.abs(errors[1:]) < X_E / 3.0  # inside the ZO label's support
+    # Steps that START inside the ZO label's support (|E| < 1). Masking on the step's end
+    # instead would include the step 1.0167 -> 1.0 (in E), which is flat (both on the NB
+    # plateau) yet can pass |e_f| < X_e / 3 after rounding of the linspace point.
+    near = np.abs(errors[:-1]) < X_E / 3.0
+    assert np.count_nonzero(near) >= 99  # the 100 steps of |E| in (0, 1)
+    plateau = np.abs(errors) >= X_E / 3.0  # |E| >= 1: every fired rule is NB
     for ctl in (wavg, centroid):
         db = np.array([ctl(e, 0.0) for e in errors])
-        assert np.all(np.diff(db) >= 0.0), ctl.params.defuzzification
         assert np.all(np.diff(db)[near] > 0.0), ctl.params.defuzzification
         assert db[-1] - db[0] > Y_B / 3.0  # low at |e_f| = X_e, clearly higher at 0
+    # Weighted average: flat -Y_b on the plateau, so non-decreasing everywhere and the rise
+    # is all inside |E| < 1 (">=": the |E| = 1 point may round to either side).
+    db = np.array([wavg(e, 0.0) for e in errors])
+    assert np.all(np.diff(db) >= -1e-9)
+    assert np.all(db[plateau] == pytest.approx(-Y_B, rel=1e-12))
+    assert db[~plateau].min() >= db[plateau].max() - 1e-9
+    # Centroid: on the plateau only NB fires, with strength h = max over the two fired
+    # rows = max(t, 1 - t) in [0.5, 1], so the aggregate is the NB shoulder (half triangle
+    # on [-3, -2]) clipped at h and the output ripples between label peaks (h = 1:
+    # centroid -3 + 1/3 = -8/3) and midpoints (h = 0.5: rectangle 0.5 x 0.5 at -2.75 plus
+    # triangle 0.125 at -2.5 + 0.5/3 -> (-0.6875 - 0.125 * 7/3) / 0.375 = -47/18). Not
+    # monotone there (max aggregation), but bounded by hand to [-8/3, -47/18] K_b.
+    db = np.array([centroid(e, 0.0) for e in errors[plateau]])
+    tol = (6.0 / 600) ** 2 * K_B  # trapezoid discretisation, h^2 (see the skfuzzy test)
+    assert db.min() >= -8.0 / 3.0 * K_B - tol
+    assert db.max() <= -47.0 / 18.0 * K_B + tol
+    assert db.max() - db.min() > 0.9 * (8.0 / 3.0 - 47.0 / 18.0) * K_B  # ripple is reached
+    # By hand (C = 0): |E| >= 1 fires only NB (-3); |E| < 1 fires ZO -> PS (+1) with
+    # 1 - |E| and PS/NS -> NB with |E|, so wavg gives Δb* = 1 - 4|E|: -3 at |e_f| = X_e,
+    # -1 at |E| = 0.5 (e_f = 2.5/3 N), +1 at 0.
+    assert wavg(sign * X_E, 0.0) == pytest.approx(-Y_B, rel=1e-12)
+    assert wavg(sign * 0.5 * X_E / 3.0, 0.0) == pytest.approx(-K_B, rel=1e-12)
+    assert wavg(0.0, 0.0) == pytest.approx(K_B, rel=1e-12)
 
 
 def test_converging_rate_gives_more_damping(wavg, centroid) -> None:
-    for ctl in (wavg, centroid):
-        for mag in (0.3, 1.0, 1.7, 2.5, 3.0, 5.0):  # |e_f| [N], up to X_e
+    # For E != 0 every row has base -3, so rule(E, C) = clamp(-3 - sign(E) C): the
+    # converging side (sign(C) = -sign(E)) gives -3 + |C| in NB..ZO, the diverging side is
+    # saturated at NB. The ZO row (fires for |E| < 1) is 1 + |C|, symmetric in C.
+    # Weighted average: mirrored C memberships give identical ZO-row terms, and each
+    # nonzero-row term gains |C_label| > 0, so converging > diverging for all E, C != 0.
+    # Centroid: only where the symmetric ZO row does not fire, |E| >= 1 (|e_f| >= X_e/3).
+    # For |E| < 1 the max aggregation absorbs the diverging side's second NB rule while the
+    # converging side adds an NM..ZO area below the (positive) centroid of the ZO row's
+    # PS..PB consequents, and the NB shoulder has only half a triangle's area, so the
+    # centroid can come out LOWER when converging (e.g. e_f = 0.3 N, |ec_f| = 2 N/s).
+    # For |E| >= 1 the diverging side is the NB shoulder alone (centroid in
+    # [-8/3, -5/2]), the converging side NB clipped no higher plus labels peaking above -3.
+    for ctl, mags in (
+        (wavg, (0.3, 1.0, 1.7, 2.5, 3.0, 5.0, 7.0)),  # |e_f| [N], beyond X_e too
+        (centroid, (1.7, 2.0, 2.5, 3.0, 4.2, 5.0, 7.0)),  # |e_f| >= X_e / 3 = 5/3 N
+    ):
+        for mag in mags:
             for rate in (2.0, 10.0, 25.0, 40.0, 50.0):  # |ec_f| [N/s]
                 for s in (1.0, -1.0):
                     e = s * mag
                     converging = ctl(e, -s * rate)  # d|e_f|/dt < 0
                     diverging = ctl(e, s * rate)
                     assert converging > diverging, (ctl.params.defuzzification, e, rate)
+    # By hand, wavg at e_f = 0.3 N, ec_f = -/+2 N/s: E = 0.18 (ZO 0.82, PS 0.18).
+    # Converging C = -0.12 (NS 0.12, ZO 0.88): ZO/NS -> PM (2) @ 0.12, ZO/ZO -> PS (1)
+    #   @ 0.82, PS/NS -> -3 + 1 = NM (-2) @ 0.12, PS/ZO -> NB (-3) @ 0.18
+    #   -> (0.24 + 0.82 - 0.24 - 0.54) / 1.24 = 0.28 / 1.24 = 7/31.
+    # Diverging C = +0.12 (ZO 0.88, PS 0.12): ZO/ZO -> PS @ 0.82, ZO/PS -> PM @ 0.12,
+    #   PS/ZO -> NB @ 0.18, PS/PS -> NB @ 0.12 -> (0.82 + 0.24 - 0.54 - 0.36) / 1.24 = 4/31.
+    assert wavg(0.3, -2.0) == pytest.approx(7.0 / 31.0 * K_B, rel=1e-12)
+    assert wavg(0.3, 2.0) == pytest.approx(4.0 / 31.0 * K_B, rel=1e-12)
+    # At E = 0 there is no direction: the ZO row 1 + |C| is symmetric in C.
+    for ctl in (wavg, centroid):
+        for rate in (2.0, 25.0, 50.0):
+            assert ctl(0.0, -rate) == pytest.approx(ctl(0.0, rate), rel=1e-12)
 
 
 def test_point_symmetry_and_bounds(wavg, centroid) -> None:
@@ -206,7 +260,9 @@ def test_point_symmetry_and_bounds(wavg, centroid) -> None:
             db = ctl(e, ec)
             assert isinstance(db, float)
             assert db == pytest.approx(ctl(-e, -ec), rel=1e-12, abs=1e-9)
-            assert -Y_B <= db <= Y_B
+            # The new table saturates at NB over the whole |E| >= 1, a <= 0 region, where
+            # Δb = K_b * (-3) = (Y_b / 3) * (-3) can round one ulp past -Y_b: allow 1e-9.
+            assert -Y_B - 1e-9 <= db <= Y_B + 1e-9
 
 
 # --- centroid option against scikit-fuzzy ------------------------------------------------
@@ -269,10 +325,16 @@ def test_centroid_matches_skfuzzy(skfuzzy_case) -> None:
 
 def test_centroid_hand_values(centroid: FuzzyDampingInference) -> None:
     h = 6.0 / 600
-    # Only ZO x ZO -> PM fires with strength 1: full triangle, centroid 2 (exact).
-    assert centroid.normalised(0.0, 0.0) == pytest.approx(2.0, abs=1e-12)
-    # Only PB x ZO -> NB: half triangle on [-3, -2], centroid -3 + 1/3 (trapezoid: +h^2/3).
+    # Only ZO x ZO -> clamp(1 + 0) = PS fires with strength 1: full triangle on [0, 2],
+    # centroid 1 (exact: the grid is symmetric about 1).
+    assert centroid.normalised(0.0, 0.0) == pytest.approx(1.0, abs=1e-12)
+    # Only PB x ZO -> clamp(-3 - 0) = NB: half triangle on [-3, -2], centroid -3 + 1/3
+    # (trapezoid: +h^2/3).
     assert centroid.normalised(3.0, 0.0) == pytest.approx(-8.0 / 3.0, abs=h**2 / 2)
+    # Only ZO x PB -> clamp(1 + 3) = PB: half triangle on [2, 3], centroid 3 - 1/3.
+    assert centroid.normalised(0.0, 3.0) == pytest.approx(8.0 / 3.0, abs=h**2 / 2)
+    # Only PB x NB -> clamp(-3 + 3) = ZO: full triangle on [-1, 1], centroid 0 (exact).
+    assert centroid.normalised(3.0, -3.0) == pytest.approx(0.0, abs=1e-12)
 
 
 # --- bad input ---------------------------------------------------------------------------

@@ -17,9 +17,14 @@ the output is the damping increment Δb [N s/m] of the impedance law (Eq. 12).
 Rule table rationale (the paper's Table 1 was lost in extraction; this table is
 designed from Sect. 4.2, Sect. 6.1 and Fig. 11). With E, C the label indices in
 -3 .. 3, the consequent index is ``clamp(base(|E|) + a, -3, 3)`` with
-``base = {0: +2, 1: 0, 2: -2, 3: -3}`` -- low damping while the error is large for
-a fast response, damping rising as the error shrinks to curb overshoot -- and
-``a = -sign(E) * C`` (``a = |C|`` for E = 0), the rate at which the error is
+``base = {0: +1, 1: -3, 2: -3, 3: -3}`` -- low damping while the error is large for
+a fast approach, damping rising as the error shrinks towards zero to curb overshoot
+near f_d. The rise is kept inside |E| < 1 (|e_f| < X_e / 3): in the closed loop the
+fuzzy branch only has to carry the force to the PI band |e_f| <= eps, and earlier
+damping slows that approach for nothing (closed-loop tuning with bases
+{0: 2, 1: 0, 2: -2, 3: -3} and {0: 1, 1: -2, 2: -3, 3: -3} settled paper_6_1 in 0.6 s
+and 0.3 s instead of 0.17 s; see ``fuzzy_rules.yaml`` and the README). The rate term
+is ``a = -sign(E) * C`` (``a = |C|`` for E = 0), the rate at which the error is
 converging: converging fast -> more damping (the derivative / braking action),
 diverging -> less damping (respond quickly). The table is point-symmetric:
 rule(E, C) = rule(-E, -C).
