@@ -1,0 +1,116 @@
+"""Scenario files: every built-in loads; bad input gets a one-line error naming the problem."""
+
+import pathlib
+import subprocess
+import sys
+
+import pytest
+
+from avic_drake.cli import main
+from avic_drake.scenario import ScenarioError, builtin_scenarios, load_scenario
+
+GOOD = """
+description: test
+duration: 0.2
+desired_force: {times: [0.0], values: [5.0]}
+controllers:
+  - !ConstantImpedance {name: IC}
+  - !AdaptiveVariableImpedance {name: AVIC}
+"""
+
+
+def _write(tmp_path: pathlib.Path, text: str, name: str = "case.yaml") -> pathlib.Path:
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def test_paper_builtins_are_listed() -> None:
+    assert {"paper_6_1", "paper_6_2", "paper_6_3", "paper_6_4"} <= set(builtin_scenarios())
+
+
+@pytest.mark.parametrize("name", sorted(builtin_scenarios()))
+def test_every_builtin_loads_and_validates(name: str) -> None:
+    loaded_name, scenario = load_scenario(name)
+    assert loaded_name == name
+    assert scenario.description
+    assert scenario.controllers
+
+
+def test_paper_parameters_are_the_papers() -> None:
+    _, scenario = load_scenario("paper_6_1")
+    ic, avic = scenario.controllers
+    assert (ic.name, avic.name) == ("IC", "AVIC")
+    for controller in (ic, avic):
+        assert (controller.impedance.mass, controller.impedance.damping) == (1.0, 400.0)
+    assert (avic.pi.kp, avic.pi.ki, avic.switch.threshold) == (20.0, 2.0, 0.8)
+    assert scenario.environment.stiffness.values == [500.0]
+    _, scenario = load_scenario("paper_6_3")
+    assert scenario.environment.stiffness.values == [500.0, 1000.0]
+    assert scenario.desired_force.values == [5.0, 10.0]
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        (GOOD.replace("duration: 0.2", "durration: 0.2"), "durration"),
+        (GOOD.replace("{name: AVIC}", "{name: AVIC, pi: {kpp: 3}}"), "kpp"),
+        (GOOD.replace("duration: 0.2", "duration: fast"), r"duration \(expected a number"),
+        (
+            GOOD.replace("{name: AVIC}", "{name: AVIC, pi: {kp: 20, ki: 90000}}"),
+            "Routh condition R4",
+        ),
+        (GOOD.replace("{name: AVIC}", "{name: AVIC, pi: {kp: -3}}"), "Routh condition R3"),
+        (GOOD.replace("!ConstantImpedance", "!Constant"), "Constant"),
+        (GOOD.replace("{name: IC}", "{name: AVIC}"), "used twice"),
+        (GOOD.replace("values: [5.0]", "values: [-5.0]"), "desired_force.values"),
+        (GOOD.replace("{name: AVIC}", "{name: AVIC, fuzzy: {error_range: 0}}"), "error_range"),
+        (GOOD.replace("{name: AVIC}", "{name: AVIC, switch: {threshold: -1}}"), "threshold"),
+        (GOOD + "environment: {stiffness: {times: [0], values: [0]}}\n", "stiffness.values"),
+        (GOOD + "sensor: {delay: -0.1}\n", "sensor.delay"),
+        (GOOD.replace("{name: AVIC}", "{name: 'A/B'}"), "file name"),
+        ("duration: [1, 2]\n", "duration"),
+    ],
+)
+def test_bad_scenarios_are_refused_naming_the_problem(tmp_path, text: str, match: str) -> None:
+    with pytest.raises(ScenarioError, match=match):
+        load_scenario(str(_write(tmp_path, text)))
+
+
+def test_bad_rule_file_is_refused_at_load(tmp_path) -> None:
+    rules = _write(tmp_path, "error_labels: [NB]\n", "rules.yaml")
+    text = GOOD.replace("{name: AVIC}", f"{{name: AVIC, fuzzy: {{rule_file: '{rules}'}}}}")
+    with pytest.raises(ScenarioError, match="rules.yaml"):
+        load_scenario(str(_write(tmp_path, text)))
+
+
+def test_missing_and_unknown_scenarios() -> None:
+    with pytest.raises(ScenarioError, match="not found"):
+        load_scenario("/nonexistent/scenario.yaml")
+    with pytest.raises(ScenarioError, match="unknown scenario 'paper_9'.*paper_6_1"):
+        load_scenario("paper_9")
+
+
+def test_cli_bad_scenario_exits_2_in_one_line_and_keeps_earlier_files(tmp_path) -> None:
+    good = _write(tmp_path, GOOD, "good.yaml")
+    output = tmp_path / "out"
+    assert main(["run", str(good), "--output", str(output)]) == 0
+    before = {p.name: p.read_bytes() for p in output.iterdir()}
+    assert {"IC.csv", "AVIC.csv", "metrics.json", "force.png"} <= set(before)
+    bad = _write(tmp_path, GOOD.replace("{name: AVIC}", "{name: AVIC, pi: {ki: 1e6}}"), "bad.yaml")
+    result = subprocess.run(
+        [sys.executable, "-m", "avic_drake.cli", "run", str(bad), "--output", str(output)],
+        capture_output=True,
+        text=True,
+    )
+    assert result.returncode == 2
+    assert "Traceback" not in result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and "R4" in lines[0] and "bad.yaml" in lines[0]
+    assert {p.name: p.read_bytes() for p in output.iterdir()} == before
+
+
+def test_cli_list_names_the_builtins(capsys) -> None:
+    assert main(["list"]) == 0
+    printed = capsys.readouterr().out
+    assert "paper_6_1" in printed and "paper_6_4" in printed
