@@ -121,6 +121,15 @@ def load_scenario(name_or_path: str) -> tuple[str, Scenario]:
         where = _find_bad_value(Scenario, raw, "")
         detail = str(e).splitlines()[0] if str(e) else type(e).__name__
         raise ScenarioError(f"{path}: {where + ': ' if where else ''}{detail}") from None
+    for controller in scenario.controllers:
+        fuzzy = getattr(controller, "fuzzy", None)
+        if (
+            fuzzy is not None
+            and fuzzy.rule_file
+            and not pathlib.Path(fuzzy.rule_file).is_absolute()
+        ):
+            # A rule file is named relative to the scenario file that uses it.
+            fuzzy.rule_file = str(path.parent / fuzzy.rule_file)
     try:
         scenario.validate()
     except ScenarioError as e:

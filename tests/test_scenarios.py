@@ -114,3 +114,13 @@ def test_cli_list_names_the_builtins(capsys) -> None:
     assert main(["list"]) == 0
     printed = capsys.readouterr().out
     assert "paper_6_1" in printed and "paper_6_4" in printed
+
+
+def test_rule_file_is_relative_to_the_scenario(tmp_path) -> None:
+    from avic_drake.control.fuzzy import default_rule_file
+
+    (tmp_path / "tables").mkdir()
+    (tmp_path / "tables" / "mine.yaml").write_text(default_rule_file().read_text())
+    text = GOOD.replace("{name: AVIC}", "{name: AVIC, fuzzy: {rule_file: tables/mine.yaml}}")
+    _, scenario = load_scenario(str(_write(tmp_path, text)))
+    assert scenario.controllers[1].fuzzy.rule_file == str(tmp_path / "tables" / "mine.yaml")
