@@ -6,10 +6,12 @@ import sys
 
 from avic_drake.control.fuzzy import FuzzyConfigError
 from avic_drake.control.impedance import ControllerConfigError
+from avic_drake.plants.cell import CellConfigError
+from avic_drake.plants.models import ModelError
 from avic_drake.scenario import ScenarioError, builtin_scenarios, load_scenario
 
 #: Errors that are the user's input, reported in one line with exit code 2.
-USER_ERRORS = (ScenarioError, ControllerConfigError, FuzzyConfigError)
+USER_ERRORS = (ScenarioError, ControllerConfigError, FuzzyConfigError, CellConfigError, ModelError)
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -26,14 +28,27 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument(
         "--duration", type=float, default=None, help="simulate only this long [s] (smoke runs)"
     )
+    run.add_argument(
+        "--meshcat",
+        action="store_true",
+        help="serve a live Meshcat view of a trimming-cell run and print its URL",
+    )
     commands.add_parser("list", help="list the built-in scenarios")
     return parser
 
 
 def run(
-    scenario: str, *, output: pathlib.Path | None = None, duration: float | None = None
+    scenario: str,
+    *,
+    output: pathlib.Path | None = None,
+    duration: float | None = None,
+    meshcat: bool = False,
 ) -> pathlib.Path:
-    """Loads and runs ``scenario``, writes its outputs, prints its table; returns the folder."""
+    """Loads and runs ``scenario``, writes its outputs, prints its table; returns the folder.
+
+    ``meshcat``: start a live Meshcat server (printing its URL) for trimming-cell runs;
+    without it a cell run is headless and still writes replay.html.
+    """
     from avic_drake.outputs import format_metrics_table, write_outputs
     from avic_drake.simulation import run_scenario
 
@@ -41,7 +56,14 @@ def run(
     if duration is not None and not duration > 0:
         raise ScenarioError(f"--duration must be > 0, got {duration}")
     output = output or pathlib.Path("runs") / name
-    result = run_scenario(name, loaded, duration=duration, progress=sys.stderr.isatty())
+    live = None
+    if meshcat:
+        from avic_drake.visualization import StartLiveMeshcat
+
+        live = StartLiveMeshcat()
+    result = run_scenario(
+        name, loaded, duration=duration, progress=sys.stderr.isatty(), meshcat=live
+    )
     print(f"{name}: {loaded.description}")
     print(format_metrics_table(result))
     for path in write_outputs(result, output):
@@ -58,7 +80,7 @@ def main(argv: list[str] | None = None) -> int:
                 _, scenario = load_scenario(str(path))
                 print(f"{name:<16} {scenario.description}")
         else:
-            run(args.scenario, output=args.output, duration=args.duration)
+            run(args.scenario, output=args.output, duration=args.duration, meshcat=args.meshcat)
     except USER_ERRORS as e:
         print(f"avic-drake: error: {e}", file=sys.stderr)
         return 2

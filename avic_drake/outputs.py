@@ -9,6 +9,10 @@ import numpy as np
 
 from avic_drake.simulation import ScenarioRun
 
+# The process umask, read once (os.umask can only be read by setting it).
+_UMASK = os.umask(0o022)
+os.umask(_UMASK)
+
 
 def _atomic_write(path: pathlib.Path, write) -> None:
     """Writes via a temporary file in the same folder, so a failure leaves ``path`` intact."""
@@ -16,6 +20,7 @@ def _atomic_write(path: pathlib.Path, write) -> None:
     os.close(fd)
     try:
         write(pathlib.Path(tmp))
+        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes 0600; give the file the usual mode
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):
@@ -33,14 +38,23 @@ def metrics_document(result: ScenarioRun) -> dict:
                 "wall_time_s": run.wall_time,
                 "real_time_factor": run.real_time_factor,
                 "events": run.events,
+                **({"holds": run.holds} if run.holds else {}),
+                **({"replay": replay_file_name(result, run)} if run.replay_html else {}),
             }
             for run in result.runs
         },
     }
 
 
+def replay_file_name(result: ScenarioRun, run) -> str:
+    """replay.html for the last controller with a recording, replay_<name>.html for others."""
+    recorded = [r for r in result.runs if r.replay_html]
+    return "replay.html" if recorded and run is recorded[-1] else f"replay_{run.name}.html"
+
+
 def write_outputs(result: ScenarioRun, output_dir: pathlib.Path) -> list[pathlib.Path]:
-    """Writes DIR/<controller>.csv, DIR/metrics.json and the plots; returns the paths."""
+    """Writes DIR/<controller>.csv, DIR/metrics.json, the plots and any Meshcat replays
+    (replay.html, see ``replay_file_name``); returns the paths."""
     from avic_drake.plotting import save_run_figures
 
     output_dir.mkdir(parents=True, exist_ok=True)
@@ -56,6 +70,11 @@ def write_outputs(result: ScenarioRun, output_dir: pathlib.Path) -> list[pathlib
             ),
         )
         written.append(path)
+    for run in result.runs:
+        if run.replay_html:
+            path = output_dir / replay_file_name(result, run)
+            _atomic_write(path, lambda tmp, html=run.replay_html: tmp.write_text(html))
+            written.append(path)
     path = output_dir / "metrics.json"
     document = json.dumps(metrics_document(result), indent=2)
     _atomic_write(path, lambda tmp: tmp.write_text(document + "\n"))

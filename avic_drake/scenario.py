@@ -18,6 +18,7 @@ from pydrake.common.yaml import yaml_load_typed
 from avic_drake.control.config import AdaptiveVariableImpedance, ConstantImpedance
 from avic_drake.control.fuzzy import FuzzyConfigError, FuzzyDampingInference
 from avic_drake.control.impedance import ControllerConfigError
+from avic_drake.plants.cell import CellConfigError, TrimmingCell
 from avic_drake.plants.reduced import ReducedEnvironment
 from avic_drake.schedule import Schedule, ScheduleError
 from avic_drake.systems.sensor import SensorParams
@@ -39,10 +40,13 @@ class Scenario:
     duration: float = 3.0
     # Control (and logging) period [s]; the paper's DAQ samples at 1 kHz.
     control_period: float = 1e-3
-    # Desired force f_d(t) [N], piecewise constant; every value >= 0.
+    # Desired force f_d(t) [N], piecewise constant; every value >= 0. (Reduced plant only: in
+    # the TrimmingCell the supervisor commands f_d; see TrimmingCell.supervisor.hold_force.)
     desired_force: Schedule = dataclasses.field(default_factory=lambda: Schedule.constant(5.0))
-    # The plant the controllers act on.
-    environment: ReducedEnvironment = dataclasses.field(default_factory=ReducedEnvironment)
+    # The plant the controllers act on: the reduced 1-D plant, or `!TrimmingCell {...}`.
+    environment: ReducedEnvironment | TrimmingCell = dataclasses.field(
+        default_factory=ReducedEnvironment
+    )
     # Force sensor model; the default is ideal, as the paper assumes.
     sensor: SensorParams = dataclasses.field(default_factory=SensorParams)
     # The controllers to run, each on a fresh copy of the plant; names are unique.
@@ -56,7 +60,7 @@ class Scenario:
         """Raise ScenarioError naming the first field that breaks its rule."""
         try:
             self._validate()
-        except (ScheduleError, ControllerConfigError, FuzzyConfigError) as e:
+        except (ScheduleError, ControllerConfigError, FuzzyConfigError, CellConfigError) as e:
             raise ScenarioError(str(e)) from None
 
     def _validate(self) -> None:
@@ -77,11 +81,32 @@ class Scenario:
             controller.validate()
             if isinstance(controller, AdaptiveVariableImpedance):
                 FuzzyDampingInference(controller.fuzzy)  # loads and checks the rule file
+        if isinstance(self.environment, TrimmingCell):
+            self._validate_cell(self.environment)
+
+    def _validate_cell(self, cell: TrimmingCell) -> None:
+        step = cell.plant_config.time_step
+        if not math.isclose(step, self.control_period, rel_tol=1e-9):
+            raise ScenarioError(
+                f"environment.plant_config.time_step ({step} s) must equal control_period "
+                f"({self.control_period} s): the cell runs plant, sensor and controller at one rate"
+            )
+        for controller in self.controllers:
+            # With f_d > 0 and no contact (re-approach, search) the law drives the pad forward
+            # at up to f_d / b; the clamp keeps that speed bounded on the real robot.
+            if not controller.impedance.max_velocity > 0:
+                raise ScenarioError(
+                    f"controllers: {controller.name}.impedance.max_velocity must be > 0 [m/s] "
+                    "in a TrimmingCell (it bounds the re-approach speed), "
+                    f"got {controller.impedance.max_velocity}"
+                )
 
     @property
     def segment_times(self) -> list[float]:
         """Start times of the segments of constant schedules (f_d and k_e), in [0, duration)."""
-        times = set(self.desired_force.times) | set(self.environment.stiffness.times)
+        times = set(self.desired_force.times)
+        if isinstance(self.environment, ReducedEnvironment):
+            times |= set(self.environment.stiffness.times)
         return sorted(t for t in times if t < self.duration)
 
 

@@ -9,6 +9,7 @@ from pydrake.systems.analysis import Simulator
 
 from avic_drake.control.config import ControllerConfig
 from avic_drake.metrics import SegmentMetrics, segments_metrics
+from avic_drake.plants.cell import SimulateTrimmingCell, TrimmingCell
 from avic_drake.plants.reduced import MakeReducedSimulation
 from avic_drake.scenario import Scenario
 
@@ -36,6 +37,11 @@ class ControllerRun:
     wall_time: float
     real_time_factor: float
     events: list[str] = dataclasses.field(default_factory=list)
+    # Cell runs: per hold (robot, support point, overshoot, steady-state and RMS force error,
+    # inner-loop tracking error RMS/max); empty for the reduced plant.
+    holds: list[dict] = dataclasses.field(default_factory=list)
+    # Cell runs: the Meshcat recording as a self-contained HTML page (replay.html).
+    replay_html: str | None = None
 
 
 @dataclasses.dataclass
@@ -54,10 +60,20 @@ class ScenarioRun:
 
 
 def simulate_controller(
-    scenario: Scenario, controller: ControllerConfig, *, duration: float | None = None
+    scenario: Scenario,
+    controller: ControllerConfig,
+    *,
+    duration: float | None = None,
+    meshcat=None,
 ) -> ControllerRun:
-    """Builds the scenario's plant around ``controller``, simulates it and measures it."""
+    """Builds the scenario's plant around ``controller``, simulates it and measures it.
+
+    ``meshcat`` (a pydrake.geometry.Meshcat) shows a TrimmingCell run live; the reduced
+    plant has nothing to show and ignores it.
+    """
     duration = scenario.duration if duration is None else duration
+    if isinstance(scenario.environment, TrimmingCell):
+        return _simulate_cell(scenario, controller, duration, meshcat)
     simulation = MakeReducedSimulation(
         environment=scenario.environment,
         desired_force=scenario.desired_force,
@@ -87,8 +103,43 @@ def simulate_controller(
     )
 
 
+def _simulate_cell(
+    scenario: Scenario, controller: ControllerConfig, duration: float, meshcat
+) -> ControllerRun:
+    """A TrimmingCell run: LOG_COLUMNS first, then the cell's columns; one segment per hold."""
+    from avic_drake.metrics import SegmentMetrics
+
+    cell_run = SimulateTrimmingCell(
+        cell=scenario.environment,
+        sensor=scenario.sensor,
+        controller=controller,
+        period=scenario.control_period,
+        duration=duration,
+        random_seed=scenario.random_seed,
+        meshcat=meshcat,
+    )
+    columns = {name: cell_run.columns[name] for name in LOG_COLUMNS}
+    columns.update({k: v for k, v in cell_run.columns.items() if k not in columns})
+    segments = [SegmentMetrics(**hold["segment"]) for hold in cell_run.holds]
+    return ControllerRun(
+        name=controller.name,
+        columns=columns,
+        segments=segments,
+        wall_time=cell_run.wall_time,
+        real_time_factor=cell_run.real_time_factor,
+        events=cell_run.events,
+        holds=cell_run.holds,
+        replay_html=cell_run.replay_html,
+    )
+
+
 def run_scenario(
-    name: str, scenario: Scenario, *, duration: float | None = None, progress: bool = False
+    name: str,
+    scenario: Scenario,
+    *,
+    duration: float | None = None,
+    progress: bool = False,
+    meshcat=None,
 ) -> ScenarioRun:
     """Runs every controller of ``scenario`` (optionally shortened to ``duration``)."""
     controllers = scenario.controllers
@@ -96,5 +147,7 @@ def run_scenario(
         from tqdm.auto import tqdm
 
         controllers = tqdm(controllers, desc=name, unit="controller")
-    runs = [simulate_controller(scenario, c, duration=duration) for c in controllers]
+    runs = [
+        simulate_controller(scenario, c, duration=duration, meshcat=meshcat) for c in controllers
+    ]
     return ScenarioRun(name=name, scenario=scenario, runs=runs)

@@ -210,7 +210,7 @@ def test_contact_geometry_properties(cell: Cell) -> None:
         # (The HydroelasticType value of ("hydroelastic", "compliance_type") is not bound in
         # pydrake; compliant vs rigid is verified through a contact surface below.)
         assert props.HasProperty("hydroelastic", "compliance_type")
-        assert props.GetProperty("hydroelastic", "hydroelastic_modulus") == pytest.approx(3e5)
+        assert props.GetProperty("hydroelastic", "hydroelastic_modulus") == pytest.approx(5e4)
         assert props.GetProperty("hydroelastic", "resolution_hint") == pytest.approx(0.005)
         assert props.GetProperty("material", "hunt_crossley_dissipation") > 0
         assert props.GetProperty("material", "coulomb_friction").dynamic_friction() == 0.5
@@ -371,7 +371,7 @@ def _PadNormalForce(cell: Cell, q: np.ndarray) -> float:
     return force
 
 
-def test_pad_contact_stiffness_exceeds_panel_stiffness(cell: Cell) -> None:
+def test_pad_contact_stiffness_is_that_of_a_soft_pad(cell: Cell) -> None:
     """Press pad 1 into the (locked) panel by 0.5 / 1.0 mm and measure the elastic force."""
     forces = []
     for depth in (0.0005, 0.0010):
@@ -381,9 +381,11 @@ def test_pad_contact_stiffness_exceeds_panel_stiffness(cell: Cell) -> None:
     k_pad = (forces[1] - forces[0]) / 0.0005
     assert forces[0] > 0
     # Estimate: pressure rises linearly from 0 at the face to E at the 10 mm deep medial axis,
-    # so k ~ E * A_face / 0.01 m = 3e5 * pi * 0.02^2 / 0.01 = 3.8e4 N/m (measured ~3.5e4).
-    assert 2.5e4 < k_pad < 4.0e4, k_pad
-    assert k_pad > 5 * 4500.0
+    # so k ~ E * A_face / 0.01 m = 5e4 * pi * 0.02^2 / 0.01 = 6.3e3 N/m.
+    assert 4.0e3 < k_pad < 7.5e3, k_pad
+    # In series with the panel (4500 and 500 N/m), the two support points still differ ~5x.
+    series = [1.0 / (1.0 / k_pad + 1.0 / k_panel) for k_panel in (4500.0, 500.0)]
+    assert series[0] > 4 * series[1]
 
 
 @pytest.mark.parametrize(

@@ -1,0 +1,289 @@
+"""The inner position loop of Fig. 4: normal position command -> pad pose -> joints -> PD.
+
+The force controller works with scalars x along the contact normal n of the current support
+point (n = the support point frame's +z = world +y at rest; x = 0 on the undeflected
+surface, increasing into the panel). ``PadPoseCommand`` turns its commanded x_c into a pad
+pose X_WE = X_WA · (0, 0, x_c), where A is the *approach axis* frame the supervisor provides
+(origin on the nominal support point, +z = n, rotation = the pad's target orientation).
+A ``DifferentialInverseKinematicsIntegrator`` (joint position and velocity limits) turns the
+pose into joint positions, a ``StateInterpolatorWithDiscreteDerivative`` adds joint velocities,
+and the plant's joint PD actuators track them, with gravity compensated by an
+``InverseDynamics`` feed-forward on a per-robot control plant.
+"""
+
+import dataclasses
+import math
+
+import numpy as np
+from pydrake.common.value import Value
+from pydrake.math import RigidTransform
+from pydrake.multibody.inverse_kinematics import (
+    DifferentialInverseKinematicsIntegrator,
+    DifferentialInverseKinematicsParameters,
+    InverseKinematics,
+)
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import Frame, JointActuatorIndex, ModelInstanceIndex, PdControllerGains
+from pydrake.solvers import Solve
+from pydrake.systems.controllers import InverseDynamics
+from pydrake.systems.framework import Context, DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import StateInterpolatorWithDiscreteDerivative
+
+from avic_drake.plants.models import ConfigureParser
+
+
+@dataclasses.dataclass(kw_only=True)
+class InnerLoopParams:
+    """Joint PD gains and differential-IK limits of every robot's position loop."""
+
+    # Factors on the SDF's drake:controller_gains (p, d) of every robot joint; > 0.
+    stiffness_scale: float = 1.0
+    damping_scale: float = 1.0
+    # Fraction of the SDF joint velocity limits differential IK may command; in (0, 1].
+    joint_velocity_fraction: float = 0.5
+    # Margin kept from the SDF joint position limits by differential IK and IK [rad]; >= 0.
+    joint_limit_margin: float = 0.02
+
+    def validate(self, prefix: str = "inner_loop") -> None:
+        for name in ("stiffness_scale", "damping_scale"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0):
+                raise ValueError(f"{prefix}.{name} must be > 0, got {value}")
+        if not 0 < self.joint_velocity_fraction <= 1:
+            raise ValueError(
+                f"{prefix}.joint_velocity_fraction must be in (0, 1], "
+                f"got {self.joint_velocity_fraction}"
+            )
+        if not self.joint_limit_margin >= 0:
+            raise ValueError(
+                f"{prefix}.joint_limit_margin must be >= 0, got {self.joint_limit_margin}"
+            )
+
+
+def MakeRobotControlPlant(model_url: str, X_WB: RigidTransform) -> MultibodyPlant:
+    """A continuous plant holding one robot (``model_url``) with its base welded at X_WB."""
+    plant = MultibodyPlant(time_step=0.0)
+    parser = Parser(plant)
+    ConfigureParser(parser)
+    (model,) = parser.AddModels(url=model_url)
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base_link", model), X_WB)
+    plant.Finalize()
+    return plant
+
+
+def ApplyJointGains(
+    plant: MultibodyPlant, model: ModelInstanceIndex, params: InnerLoopParams
+) -> None:
+    """Scales the PD gains the SDF gave every actuator of ``model`` (set_controller_gains)."""
+    for index in range(plant.num_actuators()):
+        actuator = plant.get_joint_actuator(JointActuatorIndex(index))
+        if actuator.model_instance() != model:
+            continue
+        gains = actuator.get_controller_gains()
+        actuator.set_controller_gains(
+            PdControllerGains(p=gains.p * params.stiffness_scale, d=gains.d * params.damping_scale)
+        )
+
+
+def SolvePoseIk(
+    plant: MultibodyPlant,
+    frame: Frame,
+    p_WE: np.ndarray,
+    z_W: np.ndarray,
+    q_guess: np.ndarray,
+    *,
+    margin: float = 0.0,
+    position_tolerance: float = 1e-5,
+    angle_tolerance: float = math.radians(0.5),
+) -> np.ndarray | None:
+    """Joint positions putting ``frame`` at p_WE with its +z along z_W, or None.
+
+    The roll about z is left free; the solution stays ``margin`` inside the joint limits and
+    as close to ``q_guess`` as possible.
+    """
+    ik = InverseKinematics(plant, with_joint_limits=False)
+    q = ik.q()
+    prog = ik.get_mutable_prog()
+    lower = plant.GetPositionLowerLimits() + margin
+    upper = plant.GetPositionUpperLimits() - margin
+    prog.AddBoundingBoxConstraint(lower, upper, q)
+    ik.AddPositionConstraint(
+        frame,
+        np.zeros(3),
+        plant.world_frame(),
+        p_WE - position_tolerance,
+        p_WE + position_tolerance,
+    )
+    ik.AddAngleBetweenVectorsConstraint(
+        frame, np.array([0.0, 0.0, 1.0]), plant.world_frame(), z_W, 0.0, angle_tolerance
+    )
+    prog.AddQuadraticErrorCost(np.eye(len(q_guess)), q_guess, q)
+    prog.SetInitialGuess(q, np.clip(q_guess, lower, upper))
+    result = Solve(prog)
+    if not result.is_success():
+        return None
+    return result.GetSolution(q)
+
+
+class PadPoseCommand(LeafSystem):
+    """X_WE = X_WA · translation(0, 0, x_c · use) : the pad pose the inner loop tracks.
+
+    .. pydrake_system::
+        name: PadPoseCommand
+        input_ports:
+        - axis_pose
+        - use_commanded_position
+        - commanded_position
+        output_ports:
+        - pose
+
+    ``use_commanded_position`` (0 or 1) is 0 during free moves, where the supervisor's
+    ``axis_pose`` is itself the pad pose.
+    """
+
+    def __init__(self):
+        super().__init__()
+        self._axis = self.DeclareAbstractInputPort("axis_pose", Value(RigidTransform()))
+        self._use = self.DeclareVectorInputPort("use_commanded_position", 1)
+        self._command = self.DeclareVectorInputPort("commanded_position", 1)
+        self.DeclareAbstractOutputPort("pose", lambda: Value(RigidTransform()), self._CalcPose)
+
+    def _CalcPose(self, context: Context, output) -> None:
+        X_WA = self._axis.Eval(context)
+        offset = self._command.Eval(context)[0] if self._use.Eval(context)[0] > 0.5 else 0.0
+        output.set_value(X_WA @ RigidTransform([0.0, 0.0, offset]))
+
+
+class NormalAxisProbe(LeafSystem):
+    """Where the pad tip and the surface are along n of the current support point.
+
+    .. pydrake_system::
+        name: NormalAxisProbe
+        input_ports:
+        - plant_state
+        - support_point
+        output_ports:
+        - positions
+
+    ``positions`` = [pad_position, surface_position]: (p_W,pad_tip - p_W,S0) · n and
+    (p_W,S - p_W,S0) · n [m], where S is support point ``support_point`` (an index into
+    ``support_frames``) as the panel deflects and S0 the same point on the undeflected panel.
+    """
+
+    def __init__(self, plant: MultibodyPlant, pad_tip: Frame, support_frames: list[Frame]):
+        super().__init__()
+        self._plant = plant
+        self._plant_context = plant.CreateDefaultContext()
+        self._pad_tip = pad_tip
+        self._frames = support_frames
+        nominal = plant.CreateDefaultContext()
+        self._X_WS0 = [frame.CalcPoseInWorld(nominal) for frame in support_frames]
+        self._state = self.DeclareVectorInputPort(
+            "plant_state", plant.num_positions() + plant.num_velocities()
+        )
+        self._point = self.DeclareVectorInputPort("support_point", 1)
+        self.DeclareVectorOutputPort(
+            "positions", 2, lambda c, o: o.SetFromVector(self.positions(c))
+        )
+
+    def positions(self, context: Context) -> np.ndarray:
+        """[pad_position, surface_position] [m]."""
+        index = int(round(self._point.Eval(context)[0]))
+        index = min(max(index, 0), len(self._frames) - 1)
+        self._plant.SetPositions(
+            self._plant_context, self._state.Eval(context)[: self._plant.num_positions()]
+        )
+        X_WS0 = self._X_WS0[index]
+        n_W = X_WS0.rotation().matrix()[:, 2]
+        p_pad = self._pad_tip.CalcPoseInWorld(self._plant_context).translation()
+        p_surface = self._frames[index].CalcPoseInWorld(self._plant_context).translation()
+        origin = X_WS0.translation()
+        return np.array([(p_pad - origin) @ n_W, (p_surface - origin) @ n_W])
+
+
+@dataclasses.dataclass
+class RobotInnerLoop:
+    """Handles of one robot's position loop."""
+
+    control_plant: MultibodyPlant
+    diff_ik: DifferentialInverseKinematicsIntegrator | None
+    interpolator: StateInterpolatorWithDiscreteDerivative
+    initial_positions: np.ndarray
+
+    def SetInitialConditions(self, root_context: Context) -> None:
+        """Starts the differential IK integrator and the interpolator at the initial positions."""
+        if self.diff_ik is not None:
+            self.diff_ik.SetPositions(
+                self.diff_ik.GetMyMutableContextFromRoot(root_context), self.initial_positions
+            )
+        self.interpolator.set_initial_position(
+            self.interpolator.GetMyMutableContextFromRoot(root_context), self.initial_positions
+        )
+
+
+def AddRobotPositionLoop(
+    builder: DiagramBuilder,
+    plant: MultibodyPlant,
+    model: ModelInstanceIndex,
+    control_plant: MultibodyPlant,
+    *,
+    name: str,
+    initial_positions: np.ndarray,
+    params: InnerLoopParams,
+    period: float,
+    end_effector: str | None = None,
+) -> RobotInnerLoop:
+    """PD tracking of joint commands for ``model``, with gravity compensation.
+
+    With ``end_effector`` the commands come from a differential IK integrator whose
+    ``X_WE_desired`` input the caller connects (``diff_ik``); without, the caller connects the
+    interpolator's ``position`` input (joint positions) itself.
+    """
+    ApplyJointGains(plant, model, params)
+    gravity = builder.AddNamedSystem(
+        f"{name}.gravity_compensation",
+        InverseDynamics(control_plant, InverseDynamics.InverseDynamicsMode.kGravityCompensation),
+    )
+    builder.Connect(plant.get_state_output_port(model), gravity.get_input_port_estimated_state())
+    builder.Connect(
+        gravity.get_output_port_generalized_force(), plant.get_actuation_input_port(model)
+    )
+    interpolator = builder.AddNamedSystem(
+        f"{name}.desired_state",
+        StateInterpolatorWithDiscreteDerivative(
+            control_plant.num_positions(), period, suppress_initial_transient=True
+        ),
+    )
+    builder.Connect(interpolator.get_output_port(), plant.get_desired_state_input_port(model))
+    diff_ik = None
+    if end_effector is not None:
+        diff_ik = builder.AddNamedSystem(
+            f"{name}.diff_ik",
+            DifferentialInverseKinematicsIntegrator(
+                control_plant,
+                control_plant.GetFrameByName(end_effector),
+                period,
+                _DiffIkParameters(control_plant, params),
+                log_only_when_result_state_changes=True,
+            ),
+        )
+        builder.Connect(diff_ik.get_output_port(), interpolator.get_input_port())
+    return RobotInnerLoop(control_plant, diff_ik, interpolator, np.asarray(initial_positions))
+
+
+def _DiffIkParameters(
+    control_plant: MultibodyPlant, params: InnerLoopParams
+) -> DifferentialInverseKinematicsParameters:
+    nq = control_plant.num_positions()
+    parameters = DifferentialInverseKinematicsParameters(nq, control_plant.num_velocities())
+    margin = params.joint_limit_margin
+    parameters.set_joint_position_limits(
+        (
+            control_plant.GetPositionLowerLimits() + margin,
+            control_plant.GetPositionUpperLimits() - margin,
+        )
+    )
+    velocity = control_plant.GetVelocityUpperLimits() * params.joint_velocity_fraction
+    parameters.set_joint_velocity_limits((-velocity, velocity))
+    return parameters
