@@ -65,15 +65,17 @@ def simulate_controller(
     *,
     duration: float | None = None,
     meshcat=None,
+    progress: bool = False,
 ) -> ControllerRun:
     """Builds the scenario's plant around ``controller``, simulates it and measures it.
 
     ``meshcat`` (a pydrake.geometry.Meshcat) shows a TrimmingCell run live; the reduced
-    plant has nothing to show and ignores it.
+    plant has nothing to show and ignores it. ``progress`` shows a bar in simulated seconds
+    for cell runs (reduced runs take well under a second).
     """
     duration = scenario.duration if duration is None else duration
     if isinstance(scenario.environment, TrimmingCell):
-        return _simulate_cell(scenario, controller, duration, meshcat)
+        return _simulate_cell(scenario, controller, duration, meshcat, progress)
     simulation = MakeReducedSimulation(
         environment=scenario.environment,
         desired_force=scenario.desired_force,
@@ -104,7 +106,7 @@ def simulate_controller(
 
 
 def _simulate_cell(
-    scenario: Scenario, controller: ControllerConfig, duration: float, meshcat
+    scenario: Scenario, controller: ControllerConfig, duration: float, meshcat, progress: bool
 ) -> ControllerRun:
     """A TrimmingCell run: LOG_COLUMNS first, then the cell's columns; one segment per hold."""
     from avic_drake.metrics import SegmentMetrics
@@ -117,6 +119,7 @@ def _simulate_cell(
         duration=duration,
         random_seed=scenario.random_seed,
         meshcat=meshcat,
+        progress=progress,
     )
     columns = {name: cell_run.columns[name] for name in LOG_COLUMNS}
     columns.update({k: v for k, v in cell_run.columns.items() if k not in columns})
@@ -148,6 +151,7 @@ def run_scenario(
 
         controllers = tqdm(controllers, desc=name, unit="controller")
     runs = [
-        simulate_controller(scenario, c, duration=duration, meshcat=meshcat) for c in controllers
+        simulate_controller(scenario, c, duration=duration, meshcat=meshcat, progress=progress)
+        for c in controllers
     ]
     return ScenarioRun(name=name, scenario=scenario, runs=runs)

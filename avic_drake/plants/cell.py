@@ -72,6 +72,7 @@ from avic_drake.plants.supervisor import (
     SupportSupervisor,
     VisitPlan,
 )
+from avic_drake.progress import AdvanceWithProgress
 from avic_drake.recording import AddSignalLogger, SignalLog
 from avic_drake.systems.controller import MakeForceController
 from avic_drake.systems.sensor import SensorParams
@@ -716,11 +717,12 @@ def SimulateTrimmingCell(
     random_seed: int = 0,
     meshcat: Meshcat | None = None,
     record: bool | None = None,
+    progress: bool = False,
 ) -> CellRun:
     """Builds and simulates the cell around ``controller``; records replay.html if asked.
 
     ``record`` defaults to ``cell.visualization.record``; a headless Meshcat is created for the
-    recording if ``meshcat`` is None.
+    recording if ``meshcat`` is None. ``progress`` shows a bar in simulated seconds.
     """
     record = cell.visualization.record if record is None else record
     live = meshcat is not None
@@ -744,7 +746,9 @@ def SimulateTrimmingCell(
         )
     simulator.Initialize()
     start = time.perf_counter()
-    simulator.AdvanceTo(duration)
+    AdvanceWithProgress(
+        simulator, duration, description=f"{controller.name} in the cell", enabled=progress
+    )
     wall = time.perf_counter() - start
     replay = None
     if record:
