@@ -6,6 +6,19 @@ import numpy as np
 from pydrake.systems.framework import Context, DiagramBuilder, OutputPort
 from pydrake.systems.primitives import Multiplexer, VectorLogSink
 
+#: Columns every run's CSV log has first, in this order (cells append their own after).
+LOG_COLUMNS = (
+    "time",
+    "desired_force",
+    "measured_force",
+    "contact_force",
+    "damping",
+    "damping_force",
+    "mode",
+    "commanded_position",
+    "surface_position",
+)
+
 
 @dataclasses.dataclass
 class SignalLog:

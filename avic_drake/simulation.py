@@ -11,20 +11,10 @@ from avic_drake.control.config import ControllerConfig
 from avic_drake.metrics import SegmentMetrics, segments_metrics
 from avic_drake.plants.cell import SimulateTrimmingCell, TrimmingCell
 from avic_drake.plants.reduced import MakeReducedSimulation
+from avic_drake.recording import LOG_COLUMNS
 from avic_drake.scenario import Scenario
 
-#: Columns every run's CSV log has, in this order.
-LOG_COLUMNS = (
-    "time",
-    "desired_force",
-    "measured_force",
-    "contact_force",
-    "damping",
-    "damping_force",
-    "mode",
-    "commanded_position",
-    "surface_position",
-)
+__all__ = ["LOG_COLUMNS", "ControllerRun", "ScenarioRun", "run_scenario", "simulate_controller"]
 
 
 @dataclasses.dataclass

@@ -33,8 +33,8 @@ from pydrake.trajectories import PiecewisePolynomial
 from avic_drake.control.config import ControllerConfig
 from avic_drake.plants.ft_sensor import PadContactForce, WristForceSensor
 from avic_drake.plants.inner_loop import (
+    AddJointPdWithGravityCompensation,
     AddRobotPositionLoop,
-    ApplyJointGains,
     InnerLoopParams,
     MakeRobotControlPlant,
     NormalAxisProbe,
@@ -73,7 +73,7 @@ from avic_drake.plants.supervisor import (
     VisitPlan,
 )
 from avic_drake.progress import AdvanceWithProgress
-from avic_drake.recording import AddSignalLogger, SignalLog
+from avic_drake.recording import LOG_COLUMNS, AddSignalLogger, SignalLog
 from avic_drake.systems.controller import MakeForceController
 from avic_drake.systems.sensor import SensorParams
 
@@ -83,14 +83,7 @@ ROBOT_MODEL_URLS = {
 }
 #: Signals logged per supporting element (prefixed "<robot>." for all but the first).
 ELEMENT_COLUMNS = (
-    "desired_force",
-    "measured_force",
-    "contact_force",
-    "damping",
-    "damping_force",
-    "mode",
-    "commanded_position",
-    "surface_position",
+    *LOG_COLUMNS[1:],
     "phase",
     "reference_position",
     "pad_position",
@@ -643,17 +636,7 @@ def _AddJointTrajectoryLoop(
     name: str,
 ) -> None:
     """PD tracking of a joint trajectory [q(t), q̇(t)] with gravity compensation."""
-    from pydrake.systems.controllers import InverseDynamics
-
-    ApplyJointGains(plant, model, params)
-    gravity = builder.AddNamedSystem(
-        f"{name}.gravity_compensation",
-        InverseDynamics(control_plant, InverseDynamics.InverseDynamicsMode.kGravityCompensation),
-    )
-    builder.Connect(plant.get_state_output_port(model), gravity.get_input_port_estimated_state())
-    builder.Connect(
-        gravity.get_output_port_generalized_force(), plant.get_actuation_input_port(model)
-    )
+    AddJointPdWithGravityCompensation(builder, plant, model, control_plant, params, name=name)
     if trajectory.get_number_of_segments() == 0:
         q = trajectory.value(0.0).ravel()
         source = ConstantVectorSource(np.concatenate([q, np.zeros_like(q)]))

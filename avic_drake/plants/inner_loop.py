@@ -222,6 +222,30 @@ class RobotInnerLoop:
         )
 
 
+def AddJointPdWithGravityCompensation(
+    builder: DiagramBuilder,
+    plant: MultibodyPlant,
+    model: ModelInstanceIndex,
+    control_plant: MultibodyPlant,
+    params: InnerLoopParams,
+    *,
+    name: str,
+) -> None:
+    """Joint PD gains on ``model``'s actuators, and gravity compensation on its actuation.
+
+    The caller connects ``model``'s desired-state input (PD acts only while it is connected).
+    """
+    ApplyJointGains(plant, model, params)
+    gravity = builder.AddNamedSystem(
+        f"{name}.gravity_compensation",
+        InverseDynamics(control_plant, InverseDynamics.InverseDynamicsMode.kGravityCompensation),
+    )
+    builder.Connect(plant.get_state_output_port(model), gravity.get_input_port_estimated_state())
+    builder.Connect(
+        gravity.get_output_port_generalized_force(), plant.get_actuation_input_port(model)
+    )
+
+
 def AddRobotPositionLoop(
     builder: DiagramBuilder,
     plant: MultibodyPlant,
@@ -240,15 +264,7 @@ def AddRobotPositionLoop(
     ``X_WE_desired`` input the caller connects (``diff_ik``); without, the caller connects the
     interpolator's ``position`` input (joint positions) itself.
     """
-    ApplyJointGains(plant, model, params)
-    gravity = builder.AddNamedSystem(
-        f"{name}.gravity_compensation",
-        InverseDynamics(control_plant, InverseDynamics.InverseDynamicsMode.kGravityCompensation),
-    )
-    builder.Connect(plant.get_state_output_port(model), gravity.get_input_port_estimated_state())
-    builder.Connect(
-        gravity.get_output_port_generalized_force(), plant.get_actuation_input_port(model)
-    )
+    AddJointPdWithGravityCompensation(builder, plant, model, control_plant, params, name=name)
     interpolator = builder.AddNamedSystem(
         f"{name}.desired_state",
         StateInterpolatorWithDiscreteDerivative(
