@@ -158,3 +158,48 @@ def test_pi_branch_removes_the_steady_error_on_a_moving_surface() -> None:
     ic, avic = (simulate_controller(moving, c).segments[0] for c in scenario.controllers)
     assert ic.steady_state_error == pytest.approx(2.0, abs=0.15)
     assert avic.steady_state_error < 0.1
+
+
+def _rule_file(tmp_path: pathlib.Path, base: dict[int, int]) -> str:
+    """A rule table from the design formula of fuzzy_rules.yaml with another base(|E|)."""
+    labels = ["NB", "NM", "NS", "ZO", "PS", "PM", "PB"]
+    rows = []
+    for E in range(-3, 4):
+        row = []
+        for C in range(-3, 4):
+            a = abs(C) if E == 0 else -int(np.sign(E)) * C
+            row.append(labels[min(max(base[abs(E)] + a, -3), 3) + 3])
+        rows.append("  - [" + ", ".join(row) + "]")
+    path = tmp_path / f"rules_{'_'.join(str(base[k]) for k in range(4))}.yaml"
+    path.write_text(
+        f"error_labels: {labels}\nrate_labels: {labels}\nrules:\n" + "\n".join(rows) + "\n"
+    )
+    return str(path)
+
+
+def test_the_designed_rule_table_beats_a_gradual_one(tmp_path) -> None:
+    """Why damping rises only inside |E| < 1 (README, "The lost rule table").
+
+    Same formula, same scale factors: a base that raises the damping gradually as |e_f|
+    shrinks ({3: -3, 2: -2, 1: 0, 0: 2}) or one step earlier ({3: -3, 2: -3, 1: -2, 0: 1})
+    slows the approach to the PI band; paper_6_1 settles later.
+    """
+    _, scenario = load_scenario("paper_6_1")
+    avic = scenario.controllers[1]
+    settling = {}
+    for name, base in {
+        "designed": None,
+        "gradual": {0: 2, 1: 0, 2: -2, 3: -3},
+        "earlier": {0: 1, 1: -2, 2: -3, 3: -3},
+    }.items():
+        fuzzy = (
+            avic.fuzzy
+            if base is None
+            else dataclasses.replace(avic.fuzzy, rule_file=_rule_file(tmp_path, base))
+        )
+        segment = simulate_controller(scenario, dataclasses.replace(avic, fuzzy=fuzzy)).segments[0]
+        assert segment.settled, name
+        settling[name] = segment.settling_time
+    assert settling["designed"] < 0.2
+    assert settling["gradual"] > 2 * settling["designed"]
+    assert settling["earlier"] > settling["designed"]

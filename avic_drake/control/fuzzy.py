@@ -22,8 +22,8 @@ a fast approach, damping rising as the error shrinks towards zero to curb oversh
 near f_d. The rise is kept inside |E| < 1 (|e_f| < X_e / 3): in the closed loop the
 fuzzy branch only has to carry the force to the PI band |e_f| <= eps, and earlier
 damping slows that approach for nothing (closed-loop tuning with bases
-{0: 2, 1: 0, 2: -2, 3: -3} and {0: 1, 1: -2, 2: -3, 3: -3} settled paper_6_1 in 0.6 s
-and 0.3 s instead of 0.17 s; see ``fuzzy_rules.yaml`` and the README). The rate term
+{0: 2, 1: 0, 2: -2, 3: -3} and {0: 1, 1: -2, 2: -3, 3: -3} settle paper_6_1 in 0.425 s
+and 0.185 s instead of 0.174 s; see ``fuzzy_rules.yaml`` and the README). The rate term
 is ``a = -sign(E) * C`` (``a = |C|`` for E = 0), the rate at which the error is
 converging: converging fast -> more damping (the derivative / braking action),
 diverging -> less damping (respond quickly). The table is point-symmetric:

@@ -17,7 +17,8 @@
 #       branch only has to carry the force to the PI band |e_f| <= eps, and
 #       earlier damping slows that approach for nothing (measured with
 #       bases {0: 2, 1: 0, 2: -2, 3: -3} and {0: 1, 1: -2, 2: -3, 3: -3}:
-#       paper_6_1 settles in 0.6 s and 0.3 s instead of 0.17 s; see README);
+#       paper_6_1 settles in 0.425 s and 0.185 s instead of 0.174 s with the
+#       same scale factors; tests/test_reduced.py, README);
 #   a = -sign(E) * C   (for E = 0: a = |C|)
 #       the rate at which the error is converging towards zero: converging
 #       fast -> more damping (the derivative / braking action), diverging ->
