@@ -6,7 +6,7 @@ import sys
 
 from avic_drake.control.fuzzy import FuzzyConfigError
 from avic_drake.control.impedance import ControllerConfigError
-from avic_drake.plants.cell import CellConfigError
+from avic_drake.plants.cell import CellConfigError, TrimmingCell
 from avic_drake.plants.models import ModelError
 from avic_drake.scenario import ScenarioError, builtin_scenarios, load_scenario
 
@@ -57,7 +57,13 @@ def run(
         raise ScenarioError(f"--duration must be > 0, got {duration}")
     output = output or pathlib.Path("runs") / name
     live = None
-    if meshcat:
+    if meshcat and not isinstance(loaded.environment, TrimmingCell):
+        print(
+            f"avic-drake: --meshcat: {name} runs the reduced 1-D plant, which has no geometry "
+            "to show; running headless",
+            file=sys.stderr,
+        )
+    elif meshcat:
         from avic_drake.visualization import StartLiveMeshcat
 
         live = StartLiveMeshcat()
