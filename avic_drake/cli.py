@@ -4,8 +4,8 @@ import argparse
 import pathlib
 import sys
 
+from avic_drake.control.errors import ControllerConfigError
 from avic_drake.control.fuzzy import FuzzyConfigError
-from avic_drake.control.impedance import ControllerConfigError
 from avic_drake.plants.cell import CellConfigError, TrimmingCell
 from avic_drake.plants.models import ModelError
 from avic_drake.scenario import ScenarioError, builtin_scenarios, load_scenario

@@ -16,8 +16,8 @@ import yaml
 from pydrake.common.yaml import yaml_load_typed
 
 from avic_drake.control.config import AdaptiveVariableImpedance, ConstantImpedance
+from avic_drake.control.errors import ControllerConfigError
 from avic_drake.control.fuzzy import FuzzyConfigError, FuzzyDampingInference
-from avic_drake.control.impedance import ControllerConfigError
 from avic_drake.plants.cell import CellConfigError, TrimmingCell
 from avic_drake.plants.reduced import ReducedEnvironment
 from avic_drake.schedule import Schedule, ScheduleError

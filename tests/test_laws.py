@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
+from avic_drake.control.errors import ControllerConfigError
 from avic_drake.control.impedance import (
-    ControllerConfigError,
     ImpedanceParams,
     effective_damping,
     impedance_step,

@@ -5,7 +5,7 @@ import dataclasses
 import pytest
 
 from avic_drake import sweep
-from avic_drake.control.impedance import ControllerConfigError
+from avic_drake.control.errors import ControllerConfigError
 from avic_drake.metrics import SegmentMetrics
 from avic_drake.scenario import load_scenario
 

@@ -8,8 +8,9 @@ import dataclasses
 import math
 import re
 
+from avic_drake.control.errors import ControllerConfigError
 from avic_drake.control.fuzzy import FuzzyConfigError, FuzzyParams
-from avic_drake.control.impedance import ControllerConfigError, ImpedanceParams
+from avic_drake.control.impedance import ImpedanceParams
 from avic_drake.control.pi import PiParams
 from avic_drake.control.stability import check_pi_stability
 from avic_drake.control.switching import SwitchParams

@@ -17,9 +17,7 @@ m s² + b s - k_e has a root in the right half-plane for every k_e > 0.
 import dataclasses
 import math
 
-
-class ControllerConfigError(ValueError):
-    """A controller parameter breaks a rule; the message names it."""
+from avic_drake.control.errors import ControllerConfigError
 
 
 @dataclasses.dataclass(kw_only=True)

@@ -10,7 +10,7 @@ while the PI branch of Eq. 21 is active.
 import dataclasses
 import math
 
-from avic_drake.control.impedance import ControllerConfigError
+from avic_drake.control.errors import ControllerConfigError
 
 #: How the integral is initialised each time the switch (Eq. 21) enters PI mode.
 INTEGRAL_ON_ENTRY = ("reset", "carry", "bumpless")

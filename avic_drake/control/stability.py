@@ -24,7 +24,8 @@ import dataclasses
 
 import numpy as np
 
-from avic_drake.control.impedance import ControllerConfigError, ImpedanceParams
+from avic_drake.control.errors import ControllerConfigError
+from avic_drake.control.impedance import ImpedanceParams
 from avic_drake.control.pi import PiParams
 
 

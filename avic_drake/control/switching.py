@@ -4,7 +4,7 @@ import dataclasses
 import enum
 import math
 
-from avic_drake.control.impedance import ControllerConfigError
+from avic_drake.control.errors import ControllerConfigError
 
 
 class Mode(enum.IntEnum):

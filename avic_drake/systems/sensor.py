@@ -6,7 +6,7 @@ import math
 import numpy as np
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
 
-from avic_drake.control.impedance import ControllerConfigError
+from avic_drake.control.errors import ControllerConfigError
 from avic_drake.systems._ports import depends_on
 
 
