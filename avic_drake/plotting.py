@@ -233,22 +233,24 @@ def plot_comparison(
     """Bar charts of per-segment metrics (one panel per metric, one bar per controller).
 
     A segment that never settles into the ±2 % band has no settling time; its bar is
-    left out and marked "not settled".
+    left out and marked "not settled". Runs may have different numbers of segments (a cell
+    run that lost contact, hit the safety limit or was cut short has more or fewer holds);
+    the i-th segments stand side by side, labelled from the run with the most.
     """
     unknown = [m for m in metrics if m not in COMPARISON_METRICS]
     if unknown:
         raise ValueError(f"unknown metrics {unknown}; choose from {list(COMPARISON_METRICS)}")
     figure = Figure(figsize=(3.2 * len(metrics) + 1, 3.6), layout="constrained")
     panels = np.atleast_1d(figure.subplots(1, len(metrics)))
-    segments = runs[0].segments
-    x = np.arange(len(segments))
+    longest = max(runs, key=lambda run: len(run.segments))
+    x = np.arange(len(longest.segments))
     width = 0.8 / max(len(runs), 1)
     for axes, metric in zip(panels, metrics, strict=True):
         for k, run in enumerate(runs):
             values = [getattr(s, metric) for s in run.segments]
             heights = [np.nan if v is None else v for v in values]
             offset = (k - (len(runs) - 1) / 2) * width
-            axes.bar(x + offset, heights, width, label=run.name)
+            axes.bar(x[: len(values)] + offset, heights, width, label=run.name)
             for i, v in enumerate(values):
                 if v is None:
                     axes.text(
@@ -261,12 +263,19 @@ def plot_comparison(
                         fontsize=7,
                         color="tab:red",
                     )
-        axes.set_xticks(x, [f"{s.start:g}-{s.end:g} s" for s in segments])
+        axes.set_xticks(x, _segment_labels(longest))
         axes.set_title(COMPARISON_METRICS[metric], fontsize="medium")
         axes.grid(alpha=0.3, axis="y")
     panels[0].legend(fontsize="small")
     figure.suptitle(title or "Per-segment metrics")
     return figure
+
+
+def _segment_labels(run: ControllerRun) -> list[str]:
+    """Support point names for a cell run's holds, time spans for a reduced run's segments."""
+    if len(run.holds) == len(run.segments) and run.holds:
+        return [hold["support_point"].replace("_", " ") for hold in run.holds]
+    return [f"{s.start:g}-{s.end:g} s" for s in run.segments]
 
 
 def plot_membership_functions(params: FuzzyParams | None = None) -> Figure:

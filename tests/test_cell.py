@@ -28,6 +28,7 @@ from avic_drake.plants.cell import (
 from avic_drake.plants.milling import PanelPush
 from avic_drake.plants.models import MODELS_DIR, ModelError
 from avic_drake.plants.supervisor import (
+    ForceControlGate,
     Phase,
     SupervisorParams,
     SupervisorState,
@@ -192,7 +193,34 @@ def test_supervisor_contact_loss_reapproaches() -> None:
     assert "contact regained" in state.events[-1]
 
 
+def test_supervisor_reports_a_hold_still_running() -> None:
+    """A run that stops mid-hold (e.g. --duration) still reports that hold, as incomplete."""
+    supervisor, state = _Supervisor()
+    supervisor._Step(state, 0.5, 1.5, 0.0)  # contact
+    context = supervisor.CreateDefaultContext()
+    context.SetTime(0.8)
+    context.get_mutable_abstract_state(0).set_value(state)
+    (record,) = supervisor.holds(context)
+    assert (record.contact_time, record.end, record.complete) == (0.5, 0.8, False)
+
+
+def test_force_control_gate_zeroes_the_error_while_no_force_is_commanded() -> None:
+    gate = ForceControlGate()
+    context = gate.CreateDefaultContext()
+    gate.GetInputPort("measured_force").FixValue(context, [0.3])  # pad inertia in a move
+    gate.GetInputPort("desired_force").FixValue(context, [0.0])
+    assert gate.GetOutputPort("gated_force").Eval(context)[0] == 0.0  # e_f = 0
+    gate.GetInputPort("desired_force").FixValue(context, [15.0])
+    assert gate.GetOutputPort("gated_force").Eval(context)[0] == 0.3
+
+
+def test_safety_limit_below_the_hold_force_is_refused() -> None:
+    with pytest.raises(ValueError, match="safety_force_limit"):
+        SupervisorParams(hold_force=15.0, safety_force_limit=10.0).validate()
+
+
 def test_supervisor_safety_limit_on_desired_and_measured_force() -> None:
+    # Below the hold force is refused at load (above); the supervisor still guards f_d.
     supervisor, state = _Supervisor(hold_force=15.0, safety_force_limit=10.0)
     supervisor._Step(state, 0.1, 2.0, 0.0)  # contact: f_d = 15 N > 10 N limit
     supervisor._Step(state, 0.101, 2.0, 0.0)
@@ -366,4 +394,7 @@ def test_trimming_cell_acceptance(tmp_path: pathlib.Path) -> None:
     assert avic[0]["overshoot"] < 0.5 * ic[0]["overshoot"]
     metrics = json.loads((tmp_path / "metrics.json").read_text())
     for controller in ("IC", "AVIC"):
-        assert metrics["controllers"][controller]["real_time_factor"] > 0
+        report = metrics["controllers"][controller]
+        assert [h["complete"] for h in report["holds"]] == [True, True]
+        assert not any("safety" in event or "lost" in event for event in report["events"])
+        assert report["real_time_factor"] > 0

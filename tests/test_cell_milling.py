@@ -95,7 +95,7 @@ def test_source_schedule_and_direction() -> None:
     assert source.GetOutputPort("spatial_forces").Eval(context) == []
     # Mean over one revolution (5 ms) of the per-period means = the closed-form mean on the
     # workpiece: axial pulls the panel towards the spindle (+y world).
-    forces = []
+    forces, applied_count = [], 0
     for k in range(50):
         context.SetTime(path.start_time + 4.0 + k * 1e-3)
         forces.append(source.GetOutputPort("cutting_force").Eval(context))
@@ -103,9 +103,11 @@ def test_source_schedule_and_direction() -> None:
         for applied in source.GetOutputPort("spatial_forces").Eval(context):
             assert int(applied.body_index) == 3
             np.testing.assert_allclose(applied.p_BoBq_B, path.point_B(context.get_time()))
+            assert 0.04 < applied.p_BoBq_B[0] < 0.36  # on the trim path, in the panel frame
+            applied_count += 1
+    assert applied_count > 25  # most periods of the cut carry a force
     mean_W = np.mean(forces, axis=0)
     assert mean_W[1] == pytest.approx(mean_tool_forces(MillingParams())[2], rel=0.02)
-    assert 0.04 < applied.p_BoBq_B[0] < 0.36
     disabled, _ = _Source(enabled=False)
     context = disabled.CreateDefaultContext()
     context.SetTime(path.start_time + 1.0)

@@ -133,3 +133,31 @@ def test_write_outputs_writes_non_empty_pngs(result, tmp_path):
     for path in pngs:
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         assert path.stat().st_size > 5000
+
+
+def test_comparison_accepts_runs_with_different_segment_counts() -> None:
+    """A cell run that lost contact has an extra hold: the figure still draws, by index."""
+    from avic_drake.metrics import SegmentMetrics
+    from avic_drake.plotting import plot_comparison
+    from avic_drake.simulation import ControllerRun
+
+    def segment(start: float) -> SegmentMetrics:
+        return SegmentMetrics(
+            start=start,
+            end=start + 1,
+            desired_force=15.0,
+            initial_force=0.0,
+            rise_time=0.1,
+            settled=True,
+            settling_time=0.2,
+            overshoot=0.5,
+            steady_state_error=0.01,
+            iae=0.3,
+        )
+
+    two = ControllerRun("IC", {}, [segment(0.0), segment(5.0)], 1.0, 1.0)
+    three = ControllerRun("AVIC", {}, [segment(0.0), segment(3.0), segment(5.0)], 1.0, 1.0)
+    figure = plot_comparison([two, three])
+    for axes in figure.axes:
+        assert len(axes.get_xticks()) == 3
+        assert len(axes.patches) == 5  # 2 + 3 bars

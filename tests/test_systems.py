@@ -96,6 +96,7 @@ def _pi_context(params: PiParams):
     context = system.CreateDefaultContext()
     system.GetInputPort("fuzzy_damping_increment").FixValue(context, [-300.0])
     system.GetInputPort("velocity_error").FixValue(context, [0.02])
+    system.GetInputPort("desired_force").FixValue(context, [5.0])
     return system, context
 
 
@@ -112,6 +113,21 @@ def test_pi_law_integrates_only_in_pi_mode() -> None:
     _update(system, context)
     # Two ticks of I += e dt: I = -1e-3; u = 20 (-0.5) + 2 (-1e-3).
     assert _out(system, context, "damping_force") == pytest.approx(-10.0 - 2e-3)
+
+
+def test_pi_law_is_idle_while_no_force_is_commanded() -> None:
+    """f_d = 0 (a free move): u = 0 even in PI mode, and the branch counts as left."""
+    system, context = _pi_context(PiParams(kp=20.0, ki=2.0, integral_on_entry="carry"))
+    system.GetInputPort("mode").FixValue(context, [float(Mode.PI)])
+    system.GetInputPort("force_error").FixValue(context, [-0.5])
+    for _ in range(3):
+        _update(system, context)
+    assert context.get_discrete_state_vector().GetAtIndex(0) == pytest.approx(-1.5e-3)
+    system.GetInputPort("desired_force").FixValue(context, [0.0])
+    system.GetInputPort("force_error").FixValue(context, [0.0])
+    assert _out(system, context, "damping_force") == 0.0  # not k_i * (-1.5e-3)
+    _update(system, context)
+    assert context.get_discrete_state_vector().GetAtIndex(1) == 0.0  # no longer active
 
 
 def test_pi_law_bumpless_entry_matches_the_fuzzy_damping_force() -> None:

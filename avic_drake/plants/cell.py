@@ -66,6 +66,7 @@ from avic_drake.plants.models import (
 )
 from avic_drake.plants.reduced import AddForceSensor
 from avic_drake.plants.supervisor import (
+    AXIS_PHASES,
     ForceControlGate,
     HoldRecord,
     SupervisorParams,
@@ -420,8 +421,15 @@ def MakeTrimmingCell(
 
     With ``meshcat``, adds the visualizers (see avic_drake.visualization). Raises
     CellConfigError (before anything is simulated) if a support point or the trim path is
-    out of reach, and ModelError if a model file is missing or broken.
+    out of reach or a setting breaks its rule, and ModelError if a model file is missing or
+    broken.
     """
+    cell.validate()
+    if not math.isclose(period, cell.plant_config.time_step):
+        raise CellConfigError(
+            f"the control period ({period} s) must equal plant_config.time_step "
+            f"({cell.plant_config.time_step} s)"
+        )
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(cell.plant_config, builder)
     LoadCellModels(plant, cell.directives)
@@ -563,7 +571,7 @@ def MakeTrimmingCell(
                 [plant.GetFrameByName(name, workpiece) for name in SUPPORT_POINTS],
             ),
         )
-        builder.Connect(plant.get_state_output_port(), probe.GetInputPort("plant_state"))
+        builder.Connect(plant.get_body_poses_output_port(), probe.GetInputPort("body_poses"))
         builder.Connect(
             supervisor.GetOutputPort("support_point"), probe.GetInputPort("support_point")
         )
@@ -763,9 +771,14 @@ def SimulateTrimmingCell(
 
 
 def _AddDerivedColumns(columns: dict[str, np.ndarray], simulation: TrimmingCellSimulation) -> None:
-    """tracking_error = x_c - x (inner loop), per element."""
+    """tracking_error = x_c - x (inner loop) per element, NaN where x_c is not the pad command.
+
+    Outside the axis phases (waiting, free moves) the pad follows a Cartesian move, not
+    x_c, and the difference would be a distance between unrelated points.
+    """
+    axis_phases = [float(phase) for phase in AXIS_PHASES]
     for index, element in enumerate(simulation.elements):
         prefix = "" if index == 0 else f"{element.robot}."
-        columns[prefix + "tracking_error"] = (
-            columns[prefix + "commanded_position"] - columns[prefix + "pad_position"]
-        )
+        error = columns[prefix + "commanded_position"] - columns[prefix + "pad_position"]
+        on_axis = np.isin(columns[prefix + "phase"], axis_phases)
+        columns[prefix + "tracking_error"] = np.where(on_axis, error, np.nan)

@@ -161,7 +161,7 @@ class NormalAxisProbe(LeafSystem):
     .. pydrake_system::
         name: NormalAxisProbe
         input_ports:
-        - plant_state
+        - body_poses
         - support_point
         output_ports:
         - positions
@@ -169,19 +169,20 @@ class NormalAxisProbe(LeafSystem):
     ``positions`` = [pad_position, surface_position]: (p_W,pad_tip - p_W,S0) · n and
     (p_W,S - p_W,S0) · n [m], where S is support point ``support_point`` (an index into
     ``support_frames``) as the panel deflects and S0 the same point on the undeflected panel.
+    ``body_poses`` is the plant's body-poses output; the frames' fixed offsets in their
+    bodies are read once, here.
     """
 
     def __init__(self, plant: MultibodyPlant, pad_tip: Frame, support_frames: list[Frame]):
         super().__init__()
-        self._plant = plant
-        self._plant_context = plant.CreateDefaultContext()
-        self._pad_tip = pad_tip
-        self._frames = support_frames
         nominal = plant.CreateDefaultContext()
         self._X_WS0 = [frame.CalcPoseInWorld(nominal) for frame in support_frames]
-        self._state = self.DeclareVectorInputPort(
-            "plant_state", plant.num_positions() + plant.num_velocities()
-        )
+        # (body index, X_BF) of the pad tip and of each support point.
+        self._pad_tip = (pad_tip.body().index(), pad_tip.GetFixedPoseInBodyFrame())
+        self._frames = [
+            (frame.body().index(), frame.GetFixedPoseInBodyFrame()) for frame in support_frames
+        ]
+        self._poses = self.DeclareAbstractInputPort("body_poses", Value[list[RigidTransform]]([]))
         self._point = self.DeclareVectorInputPort("support_point", 1)
         self.DeclareVectorOutputPort(
             "positions", 2, lambda c, o: o.SetFromVector(self.positions(c))
@@ -191,15 +192,18 @@ class NormalAxisProbe(LeafSystem):
         """[pad_position, surface_position] [m]."""
         index = int(round(self._point.Eval(context)[0]))
         index = min(max(index, 0), len(self._frames) - 1)
-        self._plant.SetPositions(
-            self._plant_context, self._state.Eval(context)[: self._plant.num_positions()]
-        )
+        poses = self._poses.Eval(context)
+
+        def p_W(body_and_offset) -> np.ndarray:
+            body, X_BF = body_and_offset
+            return (poses[int(body)] @ X_BF).translation()
+
         X_WS0 = self._X_WS0[index]
         n_W = X_WS0.rotation().matrix()[:, 2]
-        p_pad = self._pad_tip.CalcPoseInWorld(self._plant_context).translation()
-        p_surface = self._frames[index].CalcPoseInWorld(self._plant_context).translation()
         origin = X_WS0.translation()
-        return np.array([(p_pad - origin) @ n_W, (p_surface - origin) @ n_W])
+        return np.array(
+            [(p_W(self._pad_tip) - origin) @ n_W, (p_W(self._frames[index]) - origin) @ n_W]
+        )
 
 
 @dataclasses.dataclass

@@ -105,10 +105,10 @@ class SupervisorParams:
                 f"{prefix}.hold_force must be > contact_threshold = {self.contact_threshold} N, "
                 f"got {self.hold_force}"
             )
-        if not self.safety_force_limit >= 0:
+        if not (self.safety_force_limit == 0 or self.safety_force_limit > self.hold_force):
             raise ValueError(
-                f"{prefix}.safety_force_limit must be >= 0 (0 = 3 x hold_force), "
-                f"got {self.safety_force_limit}"
+                f"{prefix}.safety_force_limit must be 0 (= 3 x hold_force) or above "
+                f"hold_force = {self.hold_force} N, got {self.safety_force_limit}"
             )
 
 
@@ -267,7 +267,22 @@ class SupportSupervisor(LeafSystem):
         return list(self._S(self.GetMyContextFromRoot(root_context)).events)
 
     def holds(self, root_context: Context) -> list[HoldRecord]:
-        return list(self._S(self.GetMyContextFromRoot(root_context)).holds)
+        """Finished holds, and a hold still running at the context's time (complete=False)."""
+        context = self.GetMyContextFromRoot(root_context)
+        state = self._S(context)
+        holds = list(state.holds)
+        if state.phase == Phase.HOLD and math.isfinite(state.contact_time):
+            visit = self._visits[state.visit]
+            holds.append(
+                HoldRecord(
+                    visit=state.visit,
+                    support_point=visit.support_point,
+                    contact_time=state.contact_time,
+                    end=context.get_time(),
+                    complete=False,
+                )
+            )
+        return holds
 
     def _CalcAxisPose(self, context: Context, output) -> None:
         state = self._S(context)

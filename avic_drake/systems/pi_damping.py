@@ -16,7 +16,7 @@ from avic_drake.systems._ports import depends_on
 
 
 class PiDampingLaw(LeafSystem):
-    """u = k_p e_f + k_i ∫e_f dτ while the switch is in PI mode, else 0.
+    """u = k_p e_f + k_i ∫e_f dτ while the switch is in PI mode and a force is commanded.
 
     .. pydrake_system::
         name: PiDampingLaw
@@ -25,8 +25,14 @@ class PiDampingLaw(LeafSystem):
         - mode
         - fuzzy_damping_increment
         - velocity_error
+        - desired_force
         output_ports:
         - damping_force
+
+    With no force commanded (f_d <= 0: free moves in the cell) the branch is idle, u = 0,
+    and the next entry applies ``integral_on_entry`` again (a reset by default): a value
+    left from the last hold would otherwise keep pushing u = k_i ∫e_f into the motion
+    between holds.
 
     State: [∫e_f dτ, was_active]. On entering PI the integral is set by
     ``PiParams.integral_on_entry``; "bumpless" uses the fuzzy damping force
@@ -42,6 +48,7 @@ class PiDampingLaw(LeafSystem):
         self._mode = self.DeclareVectorInputPort("mode", 1)
         self._fuzzy = self.DeclareVectorInputPort("fuzzy_damping_increment", 1)
         self._velocity = self.DeclareVectorInputPort("velocity_error", 1)
+        self._desired = self.DeclareVectorInputPort("desired_force", 1)
         self._state = self.DeclareDiscreteState(2)
         self.DeclarePeriodicDiscreteUpdateEvent(
             period_sec=period, offset_sec=0.0, update=self._UpdateIntegral
@@ -50,11 +57,12 @@ class PiDampingLaw(LeafSystem):
             "damping_force",
             1,
             self._CalcDampingForce,
-            depends_on(self, self._error, self._mode, self._fuzzy, self._velocity),
+            depends_on(self, self._error, self._mode, self._fuzzy, self._velocity, self._desired),
         )
 
     def _active(self, context: Context) -> bool:
-        return int(round(self._mode.Eval(context)[0])) == Mode.PI
+        pi_mode = int(round(self._mode.Eval(context)[0])) == Mode.PI
+        return pi_mode and self._desired.Eval(context)[0] > 0
 
     def _integral_now(self, context: Context) -> float:
         """The integral the output uses this tick (the entry value on a switch-in)."""
