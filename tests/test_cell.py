@@ -204,6 +204,19 @@ def test_supervisor_reports_a_hold_still_running() -> None:
     assert (record.contact_time, record.end, record.complete) == (0.5, 0.8, False)
 
 
+def test_forward_search_stops_at_the_reach_depth() -> None:
+    """The surface is farther than told and never found: retract, do not drive on."""
+    supervisor, state = _Supervisor()
+    state.nominal_reference = 0.003  # at x̂_e, no contact: searching under force control
+    supervisor._Step(state, 0.1, 0.0, 0.003)
+    assert state.desired_force == 15.0 and state.phase == Phase.APPROACH
+    supervisor._Step(state, 0.2, 0.0, 0.039)
+    assert state.phase == Phase.APPROACH
+    supervisor._Step(state, 0.3, 0.0, 0.041)  # past reach_depth = 40 mm
+    assert state.phase == Phase.SAFETY_RETRACT and state.desired_force == 0.0
+    assert "no contact within reach_depth = 40 mm" in state.events[-1]
+
+
 def test_force_control_gate_zeroes_the_error_while_no_force_is_commanded() -> None:
     gate = ForceControlGate()
     context = gate.CreateDefaultContext()

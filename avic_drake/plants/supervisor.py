@@ -16,8 +16,9 @@ For each visit (a support point), the ``SupportSupervisor``:
 4. RETRACT: after ``hold_duration``, f_d := 0 and x_r moves back at ``retract_speed`` until
    the commanded position is back at the standoff; then the next visit, or home.
 
-Safety: a desired or measured force above ``safety_force_limit`` -> SAFETY_RETRACT (f_d = 0,
-retract, home) and the element's remaining visits are dropped; the event is reported.
+Safety: a desired or measured force above ``safety_force_limit``, or a forward search that
+passes ``reach_depth`` without contact -> SAFETY_RETRACT (f_d = 0, retract, home) and the
+element's remaining visits are dropped; the event is reported.
 
 The controller is the unchanged ``MakeForceController`` diagram. Its impedance state e_x is
 not reset between visits; instead, at the start of each approach the supervisor offsets
@@ -385,6 +386,18 @@ class SupportSupervisor(LeafSystem):
             )
             if phase == Phase.HOLD:
                 self._RecordHold(state, time, complete=False)
+            state.desired_force = 0.0
+            self._Enter(state, Phase.SAFETY_RETRACT, time)
+            return
+
+        if phase in (Phase.APPROACH, Phase.REAPPROACH) and x_c > p.reach_depth:
+            # Searching forward found nothing within the depth checked for reachability.
+            self._Event(
+                state,
+                time,
+                f"no contact within reach_depth = {p.reach_depth * 1e3:.0f} mm past "
+                f"{visit.support_point}, retracting",
+            )
             state.desired_force = 0.0
             self._Enter(state, Phase.SAFETY_RETRACT, time)
             return
