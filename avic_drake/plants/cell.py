@@ -402,13 +402,6 @@ def MillingTrajectory(
     )
 
 
-def _Rename(builder: DiagramBuilder, old: str, new: str) -> None:
-    for system in builder.GetMutableSystems():
-        if system.get_name() == old:
-            system.set_name(new)
-            return
-
-
 def MakeTrimmingCell(
     *,
     cell: TrimmingCell,
@@ -519,9 +512,7 @@ def MakeTrimmingCell(
         builder.Connect(
             plant.get_reaction_forces_output_port(), wrist.GetInputPort("reaction_forces")
         )
-        force_sensor = AddForceSensor(builder, sensor, period=period)
-        force_sensor.set_name(f"{robot}.force_sensor")
-        _Rename(builder, "sensor_noise", f"{robot}.sensor_noise")
+        force_sensor = AddForceSensor(builder, sensor, period=period, prefix=f"{robot}.")
         builder.Connect(
             wrist.GetOutputPort("normal_force"), force_sensor.GetInputPort("true_force")
         )

@@ -125,16 +125,20 @@ class ReducedSimulation:
 
 
 def AddForceSensor(
-    builder: DiagramBuilder, params: SensorParams, *, period: float
+    builder: DiagramBuilder, params: SensorParams, *, period: float, prefix: str = ""
 ) -> ForceSensorModel:
-    """Adds the sensor model and its noise source (a seeded RandomSource, or zero)."""
-    sensor = builder.AddNamedSystem("force_sensor", ForceSensorModel(params, period=period))
+    """Adds the sensor model and its noise source (a seeded RandomSource, or zero).
+
+    They are named ``{prefix}force_sensor`` and ``{prefix}sensor_noise``.
+    """
+    sensor = builder.AddNamedSystem(
+        f"{prefix}force_sensor", ForceSensorModel(params, period=period)
+    )
     if params.has_noise:
-        noise = builder.AddNamedSystem(
-            "sensor_noise", RandomSource(RandomDistribution.kGaussian, 1, period)
-        )
+        noise = RandomSource(RandomDistribution.kGaussian, 1, period)
     else:
-        noise = builder.AddNamedSystem("sensor_noise", ConstantVectorSource([0.0]))
+        noise = ConstantVectorSource([0.0])
+    noise = builder.AddNamedSystem(f"{prefix}sensor_noise", noise)
     builder.Connect(noise.get_output_port(), sensor.GetInputPort("standard_normal"))
     return sensor
 

@@ -153,7 +153,6 @@ class SupervisorState:
     desired_force: float = 0.0
     contact_time: float = math.nan
     below_since: float = math.nan
-    last_visit: bool = False
     events: tuple = ()
     holds: tuple = ()
 
@@ -220,7 +219,6 @@ class SupportSupervisor(LeafSystem):
             move_to=X_W_home,
             axis=X_W_home,
             nominal_reference=-params.standoff,
-            last_visit=not visits,
         )
         if not visits:
             initial.phase = Phase.DONE
