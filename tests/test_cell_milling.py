@@ -112,3 +112,16 @@ def test_source_schedule_and_direction() -> None:
     context = disabled.CreateDefaultContext()
     context.SetTime(path.start_time + 1.0)
     assert disabled.GetOutputPort("spatial_forces").Eval(context) == []
+
+
+def test_trim_path_frame_follows_the_panel_orientation() -> None:
+    """A panel turned 90° about z turns the tool feed frame (and so the force) with it."""
+    params = MillingParams()
+    R = RollPitchYaw(math.pi / 2, 0.0, 0.0).ToRotationMatrix()
+    X_BS = RigidTransform(R, [0.04, 0.00125, 0.12])
+    X_BE = RigidTransform(R, [0.36, 0.00125, 0.12])
+    aligned = MakeTrimPath(X_BS, X_BE, params)
+    R_WB = RollPitchYaw(0.0, 0.0, math.pi / 2).ToRotationMatrix()
+    turned = MakeTrimPath(X_BS, X_BE, params, R_WB)
+    np.testing.assert_allclose(turned.R_WT.matrix(), (R_WB @ aligned.R_WT).matrix(), atol=1e-12)
+    np.testing.assert_allclose(turned.R_WT.matrix()[:, 2], [1, 0, 0], atol=1e-12)  # was -y

@@ -444,7 +444,7 @@ def MakeTrimmingCell(
     # Milling: the trim path, the force on the panel, and the milling robot's trajectory.
     X_PS = plant.GetFrameByName(TRIM_START, workpiece).CalcPose(default_context, panel.body_frame())
     X_PE = plant.GetFrameByName(TRIM_END, workpiece).CalcPose(default_context, panel.body_frame())
-    path = MakeTrimPath(X_PS, X_PE, cell.milling)
+    path = MakeTrimPath(X_PS, X_PE, cell.milling, X_WP.rotation())
     pushes = [
         (
             push,
@@ -571,11 +571,17 @@ def MakeTrimmingCell(
         contact = builder.AddNamedSystem(
             f"{robot}.pad_contact_force",
             PadContactForce(
-                plant, scene_graph, model, X_WS0[SUPPORT_POINTS[0]].rotation().matrix()[:, 2]
+                plant,
+                scene_graph,
+                model,
+                [X_WS0[name].rotation().matrix()[:, 2] for name in SUPPORT_POINTS],
             ),
         )
         builder.Connect(
             plant.get_contact_results_output_port(), contact.GetInputPort("contact_results")
+        )
+        builder.Connect(
+            supervisor.GetOutputPort("support_point"), contact.GetInputPort("support_point")
         )
         prefix = "" if not elements else f"{robot}."
         element_signals = {

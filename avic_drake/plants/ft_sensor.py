@@ -74,16 +74,22 @@ class PadContactForce(LeafSystem):
         name: PadContactForce
         input_ports:
         - contact_results
+        - support_point
         output_ports:
         - contact_force
 
     Sums, over hydroelastic (and point-pair fallback) contacts involving the pad's collision
     geometry, the force on the pad, and reports its component along -n (pressing positive),
-    n being the pad's approach direction in world (+y).
+    n being the approach direction (in world) of the current support point: ``normals_W``
+    indexed by ``support_point``, as for ``NormalAxisProbe``.
     """
 
     def __init__(
-        self, plant: MultibodyPlant, scene_graph, model: ModelInstanceIndex, n_W: np.ndarray
+        self,
+        plant: MultibodyPlant,
+        scene_graph,
+        model: ModelInstanceIndex,
+        normals_W: list[np.ndarray],
     ):
         super().__init__()
         pad = plant.GetBodyByName("pad", model)
@@ -96,12 +102,15 @@ class PadContactForce(LeafSystem):
             )
         }
         self._pad_body = pad.index()
-        self._n_W = np.array(n_W, dtype=float)
+        self._normals_W = [np.array(n_W, dtype=float) for n_W in normals_W]
         self._results = self.DeclareAbstractInputPort("contact_results", Value(ContactResults()))
+        self._point = self.DeclareVectorInputPort("support_point", 1)
         self.DeclareVectorOutputPort("contact_force", 1, self._CalcContactForce)
 
     def _CalcContactForce(self, context: Context, output: BasicVector) -> None:
-        output.SetAtIndex(0, self.normal_force(self._results.Eval(context)))
+        index = int(round(self._point.Eval(context)[0]))
+        n_W = self._normals_W[min(max(index, 0), len(self._normals_W) - 1)]
+        output.SetAtIndex(0, self.normal_force(self._results.Eval(context), n_W))
 
     def force_on_pad_W(self, results: ContactResults) -> np.ndarray:
         total = np.zeros(3)
@@ -122,6 +131,6 @@ class PadContactForce(LeafSystem):
                 total -= f_Bc_W
         return total
 
-    def normal_force(self, results: ContactResults) -> float:
+    def normal_force(self, results: ContactResults, n_W: np.ndarray) -> float:
         """Pressing force of the panel on the pad along -n [N] (>= 0 in compression)."""
-        return float(-self.force_on_pad_W(results) @ self._n_W)
+        return float(-self.force_on_pad_W(results) @ n_W)

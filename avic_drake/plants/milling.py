@@ -233,8 +233,16 @@ class TrimPath:
         return self.start_time <= time < self.end_time
 
 
-def MakeTrimPath(X_BS: RigidTransform, X_BE: RigidTransform, params: MillingParams) -> TrimPath:
-    """The path between the trim frames (poses in the panel body frame B), fed at v_f."""
+def MakeTrimPath(
+    X_BS: RigidTransform,
+    X_BE: RigidTransform,
+    params: MillingParams,
+    R_WB: RotationMatrix | None = None,
+) -> TrimPath:
+    """The path between the trim frames (poses in the panel body frame B), fed at v_f.
+
+    ``R_WB`` is the undeflected panel body's orientation in world (default: aligned).
+    """
     p_start, p_end = X_BS.translation(), X_BE.translation()
     direction = p_end - p_start
     length = float(np.linalg.norm(direction))
@@ -244,7 +252,7 @@ def MakeTrimPath(X_BS: RigidTransform, X_BE: RigidTransform, params: MillingPara
     return TrimPath(
         p_start_B=p_start,
         p_end_B=p_end,
-        R_WT=R_BT,  # the panel frame's axes are world-aligned at q = 0
+        R_WT=(R_WB or RotationMatrix()) @ R_BT,
         start_time=params.start_time,
         end_time=params.start_time + length / params.feed_speed,
     )
