@@ -135,25 +135,13 @@ def test_write_outputs_writes_non_empty_pngs(result, tmp_path):
         assert path.stat().st_size > 5000
 
 
-def test_comparison_accepts_runs_with_different_segment_counts() -> None:
+def test_comparison_accepts_runs_with_different_segment_counts(make_segment) -> None:
     """A cell run that lost contact has an extra hold: the figure still draws, by index."""
-    from avic_drake.metrics import SegmentMetrics
     from avic_drake.plotting import plot_comparison
     from avic_drake.simulation import ControllerRun
 
-    def segment(start: float) -> SegmentMetrics:
-        return SegmentMetrics(
-            start=start,
-            end=start + 1,
-            desired_force=15.0,
-            initial_force=0.0,
-            rise_time=0.1,
-            settled=True,
-            settling_time=0.2,
-            overshoot=0.5,
-            steady_state_error=0.01,
-            iae=0.3,
-        )
+    def segment(start: float):
+        return make_segment(start=start, end=start + 1, desired_force=15.0)
 
     two = ControllerRun("IC", {}, [segment(0.0), segment(5.0)], 1.0, 1.0)
     three = ControllerRun("AVIC", {}, [segment(0.0), segment(3.0), segment(5.0)], 1.0, 1.0)

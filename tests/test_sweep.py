@@ -6,7 +6,6 @@ import pytest
 
 from avic_drake import sweep
 from avic_drake.control.errors import ControllerConfigError
-from avic_drake.metrics import SegmentMetrics
 from avic_drake.scenario import load_scenario
 
 DURATION = 0.6  # [s]: eps = 0.25 N settles at about 0.44 s on paper_6_1
@@ -22,26 +21,10 @@ def avic(scenario):
     return scenario.controllers[1]
 
 
-def _segment(**changes) -> SegmentMetrics:
-    values = dict(
-        start=0.0,
-        end=1.0,
-        desired_force=5.0,
-        initial_force=0.0,
-        rise_time=0.1,
-        settled=True,
-        settling_time=0.2,
-        overshoot=0.5,
-        steady_state_error=0.01,
-        iae=0.3,
-    )
-    return SegmentMetrics(**{**values, **changes})
-
-
-def test_segment_cost_adds_the_weighted_terms():
+def test_segment_cost_adds_the_weighted_terms(make_segment):
     weights = sweep.CostWeights(overshoot=0.2, steady_state_error=2.0, not_settled=1.0)
-    assert sweep.segment_cost(_segment(), weights) == pytest.approx(0.3 + 0.1 + 0.02)
-    unsettled = _segment(settled=False, settling_time=None)
+    assert sweep.segment_cost(make_segment(), weights) == pytest.approx(0.3 + 0.1 + 0.02)
+    unsettled = make_segment(settled=False, settling_time=None)
     assert sweep.segment_cost(unsettled, weights) == pytest.approx(1.42)
 
 

@@ -248,6 +248,8 @@ class SupportElementHandles:
     supervisor: SupportSupervisor
     controller: Diagram
     loop: RobotInnerLoop
+    # Prefix of this element's log columns: "" for the first element, "<robot>." after.
+    prefix: str = ""
 
 
 @dataclasses.dataclass
@@ -599,7 +601,9 @@ def MakeTrimmingCell(
             "support_point": supervisor.GetOutputPort("support_point"),
         }
         signals.update({prefix + name: port for name, port in element_signals.items()})
-        elements.append(SupportElementHandles(robot, supervisor, force_controller, loop))
+        elements.append(
+            SupportElementHandles(robot, supervisor, force_controller, loop, prefix=prefix)
+        )
 
     # Keep the first element's signals first (LOG_COLUMNS order), then the cell's own.
     ordered = {name: signals[name] for name in ELEMENT_COLUMNS}
@@ -677,7 +681,7 @@ def hold_metrics(
     segment = segment_metrics(t, force, hold_force, record.contact_time, record.end, 0.0)
     inside = (t >= record.contact_time - 1e-9) & (t < record.end - 1e-9)
     second_half = (t >= 0.5 * (record.contact_time + record.end) - 1e-9) & (t < record.end - 1e-9)
-    error = columns[prefix + "commanded_position"] - columns[prefix + "pad_position"]
+    error = columns[prefix + "tracking_error"]  # x_c - x, see _AddDerivedColumns
     rms = float(np.sqrt(np.mean((force[second_half] - hold_force) ** 2)))
     return {
         "robot": robot,
@@ -746,14 +750,13 @@ def SimulateTrimmingCell(
     columns = simulation.log.read(context)
     _AddDerivedColumns(columns, simulation)
     holds, events = [], []
-    for index, element in enumerate(simulation.elements):
-        prefix = "" if index == 0 else f"{element.robot}."
+    for element in simulation.elements:
         events += element.supervisor.events(context)
         for record_ in element.supervisor.holds(context):
             if record_.end - record_.contact_time >= 2 * period:
                 holds.append(
                     hold_metrics(
-                        columns, record_, element.robot, prefix, cell.supervisor.hold_force
+                        columns, record_, element.robot, element.prefix, cell.supervisor.hold_force
                     )
                 )
     events.sort(key=lambda text: float(text.split()[0][2:]))
@@ -774,8 +777,8 @@ def _AddDerivedColumns(columns: dict[str, np.ndarray], simulation: TrimmingCellS
     x_c, and the difference would be a distance between unrelated points.
     """
     axis_phases = [float(phase) for phase in AXIS_PHASES]
-    for index, element in enumerate(simulation.elements):
-        prefix = "" if index == 0 else f"{element.robot}."
+    for element in simulation.elements:
+        prefix = element.prefix
         error = columns[prefix + "commanded_position"] - columns[prefix + "pad_position"]
         on_axis = np.isin(columns[prefix + "phase"], axis_phases)
         columns[prefix + "tracking_error"] = np.where(on_axis, error, np.nan)
