@@ -39,13 +39,19 @@ from avic_drake.batch_inputs import (
     surface_table,
 )
 from avic_drake.control.config import AdaptiveVariableImpedance
-from avic_drake.control.estimator_state import advance_packed, initial_packed
+from avic_drake.control.estimator_state import (
+    advance_packed,
+    initial_packed,
+    packed_identified,
+)
 from avic_drake.control.force_error import force_error_rate, rate_filter_coefficient
 from avic_drake.control.fuzzy import FuzzyDampingInference, weighted_average_inference
 from avic_drake.control.gain_schedule import (
     RobustDefaults,
+    identified_pi,
     scheduled_fuzzy_damping,
     scheduled_pi,
+    settled_samples,
     switch_band,
 )
 from avic_drake.control.impedance import ImpedanceParams, effective_damping, impedance_step
@@ -58,7 +64,7 @@ from avic_drake.control.pi import (
     scheduled_entry_integral,
     velocity_saturated,
 )
-from avic_drake.control.switching import Mode, dwell_step
+from avic_drake.control.switching import Mode, dwell_step, identified_switch
 from avic_drake.plants.reduced import contact_force
 from avic_drake.recording import LOG_COLUMNS
 from avic_drake.sensing import (
@@ -228,6 +234,8 @@ def simulate_batch(
     previous_mode = np.full(n_runs, float(Mode.FUZZY))
     held = np.zeros(n_runs)
     integral = np.zeros(n_runs)
+    settled = np.zeros(n_runs)  # the scheduled PI law's samples in band
+    identified = np.zeros(n_runs, dtype=bool)
     was_active = np.zeros(n_runs, dtype=bool)
     lag_state = np.zeros(n_runs)
     zeros = np.zeros(n_runs)
@@ -270,7 +278,12 @@ def simulate_batch(
                     packed_next.append(new)
                     stiffness_hat[idx] = k_hat
                     noise_hat[idx] = sigma_hat
+                    identified[idx] = packed_identified(params, new, sigma_hat)
                 eps, h = switch_band(robust, desired_force=f_d[k], noise_std=noise_hat)
+                settled_now = settled_samples(
+                    settled, force_error=error, threshold=eps, hysteresis=h
+                )
+                fast = identified & (np.abs(error) > eps)
                 band = np.where(scheduled, eps, threshold)
                 band_h = np.where(scheduled, h, hysteresis)
                 schedule_args = dict(
@@ -288,13 +301,16 @@ def simulate_batch(
                     **schedule_args,
                 )
                 fuzzy = np.where(scheduled, fuzzy_total - impedance.damping, fuzzy)
-                b_pi, kp_s, ki_s = scheduled_pi(
-                    robust,
-                    period=period,
-                    desired_force=f_d[k],
-                    noise_std=noise_hat,
-                    **schedule_args,
+                gain_args = dict(
+                    period=period, desired_force=f_d[k], noise_std=noise_hat, **schedule_args
                 )
+                b_pi, kp_s, ki_s = scheduled_pi(robust, **gain_args)
+                if identified.any():
+                    _, kp_i, ki_i = identified_pi(
+                        robust, fast=fast, settled=settled_now, **gain_args
+                    )
+                    kp_s = np.where(identified, kp_i, kp_s)
+                    ki_s = np.where(identified, ki_i, ki_s)
                 pi_increment = np.where(scheduled, b_pi - impedance.damping, 0.0)
             for i in centroid:
                 if scheduled[i]:
@@ -313,7 +329,10 @@ def simulate_batch(
                     fuzzy[i] = float(total) - c.impedance.damping
                 else:
                     fuzzy[i] = objects[which[i]](float(error[i]), float(rate[i]))
-            step_mode, step_held = dwell_step(band, band_h, min_dwell, error, previous_mode, held)
+            dwell = min_dwell
+            if any_scheduled:
+                band, dwell = identified_switch(band, min_dwell, identified, previous_mode)
+            step_mode, step_held = dwell_step(band, band_h, dwell, error, previous_mode, held)
             mode = np.where(adaptive, step_mode, constant)
             in_pi = mode == pi_mode
             increment = np.where(mode == fuzzy_mode, fuzzy, np.where(in_pi, pi_increment, 0.0))
@@ -375,10 +394,12 @@ def simulate_batch(
                         ki_s,
                         error,
                         period,
-                        saturated=velocity_saturated(velocity_now, error, impedance.max_velocity),
+                        saturated=fast
+                        | velocity_saturated(velocity_now, error, impedance.max_velocity),
                     ),
                     advanced,
                 )
+                settled = settled_now
                 estimators = [
                     (idx, params, new)
                     for (idx, params, _), new in zip(estimators, packed_next, strict=True)

@@ -90,7 +90,14 @@ def test_every_controller_type_has_registered_loops():
     }
     assert modes == {
         "ConstantImpedance": {"IC"},
-        "AdaptiveVariableImpedance": {"PI", "fuzzy", "PI start", "fuzzy start"},
+        "AdaptiveVariableImpedance": {
+            "PI",
+            "PI fast",
+            "PI decay",
+            "fuzzy",
+            "PI start",
+            "fuzzy start",
+        },
         "DuanAdaptiveImpedance": {"adaptive-damping"},
         "JungAdaptiveReference": {"adaptive-reference"},
         "SerajiIndirectAdaptive": {"impedance"},

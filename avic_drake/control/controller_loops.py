@@ -19,7 +19,14 @@ import numpy as np
 
 from avic_drake.control.config import AdaptiveVariableImpedance, ConstantImpedance
 from avic_drake.control.fuzzy import DOMAIN, FuzzyDampingInference
-from avic_drake.control.gain_schedule import scheduled_fuzzy_interval, scheduled_pi
+from avic_drake.control.gain_schedule import (
+    crossover_limit,
+    identified_pi,
+    nominal_damping,
+    pi_damping,
+    scheduled_fuzzy_interval,
+    scheduled_pi,
+)
 from avic_drake.control.ripple_filter import prefiltered
 from avic_drake.control.sampled_loop import ModeLoop, impedance_controller, pi_controller
 from avic_drake.systems.sensor import SensorParams
@@ -69,6 +76,12 @@ def scheduled_avic_loops(
     stability is required, the decay floor is not (on 50 N/m the start PI loop decays at
     0.04 1/s, but the estimator's upper-bound rule leaves k̂_e = k_max within tens of
     samples of the first press).
+
+    With the identified PI mode (``estimator.identified_tolerance`` > 0, iteration 4) each
+    estimate case (not the start: k̂_e = k_max is never identified on a softer surface)
+    adds "PI fast", the P-only loop at the noise-free crossover that runs outside ε, and
+    "PI decay", the in-band loops at ω_free / 2, / 4, / 8 and / 16 under noise (their
+    integral at ω_c / ``noise_integral_ratio``; the noise cap is a floor).
     """
     imp = config.impedance
     sensor = sensor or SensorParams()
@@ -97,6 +110,8 @@ def scheduled_avic_loops(
         loops.append(
             ModeLoop("PI" + suffix, pi_controller(pi_imp, pi, period), transient=transient)
         )
+        if not transient and config.estimator.identified_tolerance > 0:
+            loops += _identified_loops(config, period, k_hat, dead_time, pi_imp)
         low, high = scheduled_fuzzy_interval(
             config.robust,
             low=rule_low,
@@ -116,6 +131,44 @@ def scheduled_avic_loops(
                 )
             )
     return _with_force_filter(config, loops)
+
+
+#: In-band crossovers of the identified PI mode the check covers, as ω_free / this.
+DECAY_DIVISORS = (2.0, 4.0, 8.0, 16.0)
+
+
+def _identified_loops(config, period, k_hat, dead_time, pi_imp) -> list[ModeLoop]:
+    """The identified PI mode's "PI fast" and "PI decay" loops at the estimate k̂_e."""
+    imp, rules = config.impedance, config.robust
+    args = dict(
+        mass=imp.mass,
+        damping=imp.damping,
+        stiffness=k_hat,
+        dead_time=dead_time,
+        period=period,
+        desired_force=1.0,
+    )
+    b_pi = pi_damping(
+        rules,
+        nominal=nominal_damping(
+            rules, damping=imp.damping, stiffness=k_hat, dead_time=dead_time, mass=imp.mass
+        ),
+        dead_time=dead_time,
+        mass=imp.mass,
+        damping=imp.damping,
+    )
+    n0 = rules.identified_decay / (
+        crossover_limit(rules, mass=imp.mass, damping=b_pi, dead_time=dead_time) * period
+    )
+    cases = [("PI fast", True, 0.0, 0.0)] + [
+        ("PI decay", False, n0 * (d - 1.0), 1e6) for d in DECAY_DIVISORS
+    ]
+    loops = []
+    for name, fast, settled, noise in cases:
+        _, kp, ki = identified_pi(rules, fast=fast, settled=settled, noise_std=noise, **args)
+        pi = dataclasses.replace(config.pi, kp=float(kp), ki=float(ki))
+        loops.append(ModeLoop(name, pi_controller(pi_imp, pi, period)))
+    return loops
 
 
 def _with_force_filter(config: AdaptiveVariableImpedance, loops: list[ModeLoop]) -> list[ModeLoop]:

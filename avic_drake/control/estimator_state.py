@@ -17,12 +17,20 @@ from avic_drake.control.stiffness_estimator import (
     SCALAR_FIELDS,
     StiffnessEstimatorParams,
     StiffnessEstimatorState,
+    identified,
     noise_factor,
     step_columns,
     unpack_state,
 )
 
-__all__ = ["advance_packed", "initial_packed", "pack_state", "packed_size", "unpack_state"]
+__all__ = [
+    "advance_packed",
+    "initial_packed",
+    "pack_state",
+    "packed_identified",
+    "packed_size",
+    "unpack_state",
+]
 
 
 def packed_size(params: StiffnessEstimatorParams) -> int:
@@ -75,6 +83,14 @@ def advance_packed(
         shape = np.shape(x)
         return np.stack([np.broadcast_to(c, shape) for c in new], axis=-1), new[0], sigma
     return new, new[0], sigma
+
+
+def packed_identified(params: StiffnessEstimatorParams, new, noise_std):
+    """``stiffness_estimator.identified`` of a packed state from :func:`advance_packed`
+    (a list of floats, or an (N, packed_size) array) and its σ̂."""
+    batch = isinstance(new, np.ndarray) and new.ndim > 1
+    column = (lambda i: new[..., i]) if batch else (lambda i: new[i])
+    return identified(params, column(0), column(1), column(3), noise_std)
 
 
 def _fresh(params: StiffnessEstimatorParams, position: Real) -> list:

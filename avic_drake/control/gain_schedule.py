@@ -40,6 +40,15 @@ rule in the quantities it acts on; ``docs/robust_avic.md`` gives the measurement
 * **PI-mode damping floor (cell).** b_PI ≥ ``pi_damping_fraction`` · b_d (0 = off, the
   default): with κ = ω_c b_PI scheduled a heavier b does not slow the loop, and it absorbs
   the momentum of a velocity-clamped approach (:func:`pi_damping`).
+* **Identified PI mode (iteration 4).** Once the estimator says k̂_e is identified
+  (``stiffness_estimator.identified``) the switch holds PI for every |e_f|: the fuzzy
+  mode, model-free, only bridges the identification. Outside ε + h the PI mode runs at the
+  noise-free crossover ω_free with the integral held (P only: the k_d = 0 impedance
+  integrates e_f already; the integral wound up on a large step overshot f_d by 22 %).
+  Inside the band ω_c starts at ω_free and decays as ω_free n0 / (n0 + n) (n samples in
+  band, n0 = ``identified_decay`` / (ω_free T)) down to the noise cap, so a noisy
+  steady state still passes no more noise than IC while the transient is fast
+  (:func:`identified_pi`). A deviation from Eq. 21, which switches on |e_f| alone.
 * **Integral across excursions.** The PI integral is kept as a force J = k_i ∫e_f
   (J(k+1) = J + T k_i(k) e_f(k)), so a change of the scheduled k_i does not bump u, and
   it is carried through fuzzy excursions (``PiParams.integral_on_entry = "carry"``).
@@ -66,6 +75,8 @@ __all__ = [
     "scheduled_fuzzy_interval",
     "scheduled_pi",
     "switch_band",
+    "identified_pi",
+    "settled_samples",
 ]
 
 
@@ -112,6 +123,13 @@ class RobustDefaults:
     # PI-mode damping b_PI ≥ this · b_d [-]; >= 0. 0 (default) leaves b_PI to b_n and the
     # dead time. 1 keeps the user's b_d in PI mode (the cell, behind a velocity clamp).
     pi_damping_fraction: float = 0.0
+    # Identified PI mode (iteration 4): in band, ω_c decays as ω_free n0 / (n0 + n) towards
+    # the noise cap, n the samples in band, n0 = this / (ω_free T) [rad] (ω_free T n0: the
+    # phase the noise-free crossover turns through before the decay halves it).
+    identified_decay: float = 10.0
+    # Identified PI mode outside ε: ω_c = this · ω_free [-], in (0, 1] (1 overshot an f_d
+    # step by 8 %, 0.7 by 3.7 %; docs/robust_avic.md).
+    fast_crossover_fraction: float = 0.7
 
     def validate(self, prefix: str = "robust") -> None:
         """Raise ControllerConfigError naming the first field that breaks its rule."""
@@ -130,6 +148,11 @@ class RobustDefaults:
         if self.min_gain_fraction >= 1:
             raise ControllerConfigError(
                 f"{prefix}.min_gain_fraction must be < 1, got {self.min_gain_fraction}"
+            )
+        if self.fast_crossover_fraction > 1:
+            raise ControllerConfigError(
+                f"{prefix}.fast_crossover_fraction must be in (0, 1], "
+                f"got {self.fast_crossover_fraction}"
             )
         for name in ("integral_ratio", "noise_integral_ratio"):
             if getattr(self, name) <= 1:
@@ -408,3 +431,48 @@ def scheduled_pi(
         reference_damping=damping,
     )
     return b_pi, kp, ki
+
+
+def settled_samples(settled, *, force_error, threshold, hysteresis):
+    """Samples in band after this one: 0 where |e_f| > ε + h, else ``settled`` + 1."""
+    return where(abs(force_error) > threshold + hysteresis, 0.0, settled + 1.0)
+
+
+def identified_pi(
+    rules: RobustDefaults,
+    *,
+    mass: float,
+    damping,
+    stiffness,
+    dead_time,
+    period: float,
+    desired_force,
+    noise_std,
+    fast,
+    settled,
+):
+    """(b_PI, k_p, k_i) of the identified PI mode (module docstring): ω_c =
+    ``fast_crossover_fraction`` · ω_free where ``fast`` (|e_f| outside the band), else
+    max(noise cap, ω_free n0 / (n0 + ``settled``)); the gains at that ω_c as :func:`pi_gains` (k_i = 0 where ``fast``). Floats or arrays."""
+    nominal = nominal_damping(
+        rules, damping=damping, stiffness=stiffness, dead_time=dead_time, mass=mass
+    )
+    b_pi = pi_damping(rules, nominal=nominal, dead_time=dead_time, mass=mass, damping=damping)
+    free = crossover_limit(rules, mass=mass, damping=b_pi, dead_time=dead_time)
+    capped = crossover(
+        rules,
+        reference_damping=damping,
+        mass=mass,
+        damping=b_pi,
+        dead_time=dead_time,
+        stiffness=stiffness,
+        desired_force=desired_force,
+        noise_std=noise_std,
+        period=period,
+    )
+    n0 = rules.identified_decay / (free * period)
+    decayed = minimum(free * n0 / (n0 + settled), free)
+    w = where(fast, rules.fast_crossover_fraction * free, maximum(capped, decayed))
+    gain = maximum(w * b_pi / stiffness, rules.min_gain_fraction)
+    ratio = where(w < free, rules.noise_integral_ratio, rules.integral_ratio)
+    return b_pi, gain - 1.0, where(fast, 0.0, gain * w / ratio)

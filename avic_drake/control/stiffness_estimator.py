@@ -54,6 +54,15 @@ position, so a ±10 mm offset does not bias k̂_e. Three additions make it robus
   under-estimated k_e = 5000 N/m by 15× on the unknown 1 mm, 0.5 Hz curved surface). It only
   lowers k̂_e; the RLS may raise it again. It waits ``upper_bound_warmup`` noise samples
   so that σ̂ (hence the gate) is not under-estimated.
+- **Identified.** :func:`identified` says when k̂_e is known well enough for the PI
+  mode to act on large errors too (iteration 4, ``docs/robust_avic.md``): more information
+  than the prior (an excited update since the start or the last jump), σ̂ warmed up
+  (``identified_warmup`` samples in contact), and a relative standard error of the
+  increment RLS, sqrt(2 σ̂² / P⁻¹) / k̂_e (each increment carries the noise of two
+  samples), of at most ``identified_tolerance``. An ideal sensor identifies k_e within
+  the first samples of motion; 0.1 N of noise on 5000 N/m needs more motion than the
+  press gives, so the estimate is never "identified" there and AVIC keeps the fuzzy mode
+  outside ε.
 - **Stiffness jumps.** A one-sample force change larger than both ``jump_noise`` · √2 σ̂
   and ``jump_fraction`` · y_{k-1} that the commanded motion does not explain (|k̂ Δx| <
   half of it) is a step of the environment at a fixed penetration. With the surface
@@ -87,6 +96,7 @@ __all__ = [
     "StiffnessEstimatorParams",
     "StiffnessEstimatorState",
     "estimator_step",
+    "identified",
     "lag_correlation",
     "noise_factor",
     "step_columns",
@@ -115,14 +125,16 @@ class StiffnessEstimatorParams:
     latency: int = 0
     # Prior information P⁻¹(0) [m²], > 0: the weight of the current k̂_e at a (re)start.
     prior_information: float = 1e-12
-    # Contact gate: update only while the measured force exceeds this [N]; >= 0.
-    contact_force: float = 0.05
+    # Contact gate: update only while the measured force exceeds this [N]; >= 0 (0.05 until
+    # iteration 4; 0.005 lets a slow first press on a soft surface identify k_e sooner).
+    contact_force: float = 0.005
     # Excitation gate: |y - y_a| > this · √2 σ̂ [-]; >= 0.
     excitation: float = 3.0
     # Excitation gate: |y - y_a| > this · |y| [-]; >= 0 (the ideal-sensor floor).
     relative_excitation: float = 0.01
-    # Largest decrease of k̂_e per sample, as a log [-]; > 0 (0.2: ×0.14 in 10 samples).
-    max_decrease: float = 0.2
+    # Largest decrease of k̂_e per sample, as a log [-]; > 0 (0.5: ×0.007 in 10 samples;
+    # 0.2 until iteration 4).
+    max_decrease: float = 0.5
     # Jump rule: one-sample |Δy| > this · √2 σ̂ [-]; > 0.
     jump_noise: float = 6.0
     # Jump rule: one-sample |Δy| > this · y_{k-1} [-]; > 0.
@@ -136,6 +148,11 @@ class StiffnessEstimatorParams:
     noise_window: float = 200.0
     # AR(1) coefficient ρ of the measured noise (sensor lag), in [0, 1); see lag_correlation.
     noise_correlation: float = 0.0
+    # k̂_e counts as identified once its relative standard error sqrt(2 σ̂² / P⁻¹) / k̂_e is
+    # at most this [-]; >= 0, 0 never (module doc, :func:`identified`).
+    identified_tolerance: float = 0.05
+    # ... and only after this many noise samples in contact (σ̂ warmed up) [samples]; >= 0.
+    identified_warmup: float = 10.0
 
     def validate(self, prefix: str = "estimator") -> None:
         """Raise ControllerConfigError naming the first field that breaks its rule."""
@@ -166,6 +183,8 @@ class StiffnessEstimatorParams:
             "relative_excitation",
             "upper_bound_margin",
             "upper_bound_warmup",
+            "identified_tolerance",
+            "identified_warmup",
         ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
@@ -365,6 +384,27 @@ def step_columns(params: StiffnessEstimatorParams, columns: list, y: Real, x: Re
         *positions,
         *forces,
     ]
+
+
+def identified(
+    params: StiffnessEstimatorParams,
+    stiffness: Real,
+    information: Real,
+    noise_samples: Real,
+    noise_std: Real,
+) -> Real:
+    """True where k̂_e counts as identified (module doc): P⁻¹ > 2 P⁻¹(0), at least
+    ``identified_warmup`` noise samples, and sqrt(2 σ̂² / P⁻¹) <= ``identified_tolerance`` k̂_e.
+
+    Floats (one run) or (N,) arrays; never true with ``identified_tolerance`` = 0.
+    """
+    tolerance = params.identified_tolerance * stiffness
+    return (
+        (params.identified_tolerance > 0)
+        & (information > 2.0 * params.prior_information)
+        & (noise_samples >= params.identified_warmup)
+        & (2.0 * noise_std * noise_std <= tolerance * tolerance * information)
+    )
 
 
 #: Scalar fields of the packed state, in order (then the position and force histories).

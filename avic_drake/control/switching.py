@@ -82,3 +82,12 @@ def dwell_step(
     want = xp.where(abs(force_error) <= band, float(_PI), float(_FUZZY))
     change = (want != previous) & (held >= min_dwell)
     return xp.where(change, want, previous), xp.where(change, 0.0, held + 1.0)
+
+
+def identified_switch(threshold: Real, min_dwell: Real, identified: Real, previous: Real):
+    """(ε, dwell) for :func:`dwell_step` with the identified PI mode
+    (``gain_schedule`` module docstring): where k̂_e is identified the switch wants PI for
+    every |e_f| (ε = inf) and enters it without waiting out the dwell."""
+    band = xp.where(identified, float("inf"), threshold)
+    dwell = xp.where(identified & (previous != _PI), 0.0, min_dwell)
+    return band, dwell

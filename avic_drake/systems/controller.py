@@ -124,6 +124,9 @@ def MakeForceController(
             )
             builder.ConnectInput(desired, switch.GetInputPort("desired_force"))
             builder.Connect(sigma, switch.GetInputPort("noise_std_estimate"))
+            identified = stiffness.GetOutputPort("stiffness_identified")
+            builder.Connect(identified, pi.GetInputPort("stiffness_identified"))
+            builder.Connect(identified, switch.GetInputPort("stiffness_identified"))
         builder.Connect(error, fuzzy.GetInputPort("force_error"))
         builder.Connect(
             estimator.GetOutputPort("force_error_rate"), fuzzy.GetInputPort("force_error_rate")

@@ -12,7 +12,7 @@ from pydrake.systems.framework import (
 )
 
 from avic_drake.control.gain_schedule import ScheduleContext, switch_band
-from avic_drake.control.switching import Mode, SwitchParams, dwell_step
+from avic_drake.control.switching import Mode, SwitchParams, dwell_step, identified_switch
 from avic_drake.systems._ports import depends_on
 
 _FUZZY = float(Mode.FUZZY)
@@ -31,6 +31,7 @@ class FuzzyPiSwitch(LeafSystem):
         - pi_damping_increment (scheduled only)
         - desired_force (scheduled only)
         - noise_std_estimate (scheduled only)
+        - stiffness_identified (scheduled only)
         output_ports:
         - mode
         - damping_increment
@@ -40,7 +41,9 @@ class FuzzyPiSwitch(LeafSystem):
     ``switching.dwell_step``); the run starts in FUZZY. With a ``schedule`` (robust AVIC)
     ε and h come from f_d and the measured noise σ̂ (``gain_schedule.switch_band``) and the
     PI mode passes the PI law's own damping increment b_PI - b_d; without one, ε and h are
-    ``params.threshold`` and ``params.hysteresis`` and PI runs at Δb = 0 (Eq. 21).
+    ``params.threshold`` and ``params.hysteresis`` and PI runs at Δb = 0 (Eq. 21). Once
+    the scheduled estimator reports k̂_e identified, PI is held for every |e_f| and entered
+    without the dwell (``switching.identified_switch``, iteration 4).
     """
 
     def __init__(
@@ -62,7 +65,8 @@ class FuzzyPiSwitch(LeafSystem):
             self._pi_increment = self.DeclareVectorInputPort("pi_damping_increment", 1)
             self._desired = self.DeclareVectorInputPort("desired_force", 1)
             self._noise = self.DeclareVectorInputPort("noise_std_estimate", 1)
-            band_inputs += [self._desired, self._noise]
+            self._identified = self.DeclareVectorInputPort("stiffness_identified", 1)
+            band_inputs += [self._desired, self._noise, self._identified]
             increment_inputs += [self._desired, self._noise, self._pi_increment]
         self.DeclareDiscreteState([float(Mode.FUZZY), 0.0])
         self.DeclarePeriodicDiscreteUpdateEvent(
@@ -92,6 +96,7 @@ class FuzzyPiSwitch(LeafSystem):
 
     def _CalcStep(self, context: Context, value: AbstractValue) -> None:
         previous, held = context.get_discrete_state_vector().value().tolist()
+        dwell = self._params.min_dwell
         if self._schedule is None:
             threshold, hysteresis = self._params.threshold, self._params.hysteresis
         else:
@@ -100,11 +105,14 @@ class FuzzyPiSwitch(LeafSystem):
                 desired_force=self._desired.Eval(context).item(),
                 noise_std=self._noise.Eval(context).item(),
             )
-            threshold, hysteresis = float(eps), float(h)
+            threshold, dwell = identified_switch(
+                float(eps), dwell, self._identified.Eval(context).item() > 0.5, previous
+            )
+            hysteresis = float(h)
         mode, held = dwell_step(
             threshold,
             hysteresis,
-            self._params.min_dwell,
+            dwell,
             self._error.Eval(context).item(),
             previous,
             held,

@@ -11,7 +11,13 @@ from pydrake.systems.framework import (
     ValueProducer,
 )
 
-from avic_drake.control.gain_schedule import ScheduleContext, scheduled_pi
+from avic_drake.control.gain_schedule import (
+    ScheduleContext,
+    identified_pi,
+    scheduled_pi,
+    settled_samples,
+    switch_band,
+)
 from avic_drake.control.impedance import ImpedanceParams, effective_damping
 from avic_drake.control.pi import (
     PiParams,
@@ -41,6 +47,7 @@ class PiDampingLaw(LeafSystem):
         - desired_force
         - stiffness_estimate (scheduled only)
         - noise_std_estimate (scheduled only)
+        - stiffness_identified (scheduled only)
         output_ports:
         - damping_force
         - damping_increment
@@ -59,7 +66,10 @@ class PiDampingLaw(LeafSystem):
     as ``damping_increment`` = b_PI - b_d (0 without a schedule: Eq. 21 sets Δb = 0 in PI),
     and the state's integral is the force J = Σ T k_i(k) e_f(k) [N] (u = k_p e_f + J), so
     a change of the scheduled k_i does not bump u; "bumpless" then hands over
-    (b_fuzzy - b_PI) ė_x.
+    (b_fuzzy - b_PI) ė_x. Once k̂_e is identified the gains are those of
+    ``gain_schedule.identified_pi`` (iteration 4): the noise-free crossover with the
+    integral held while |e_f| > ε, a crossover decaying to the noise cap inside the band;
+    a third state counts the samples in band (``gain_schedule.settled_samples``).
     """
 
     def __init__(
@@ -84,8 +94,9 @@ class PiDampingLaw(LeafSystem):
         if schedule is not None:
             self._stiffness = self.DeclareVectorInputPort("stiffness_estimate", 1)
             self._noise = self.DeclareVectorInputPort("noise_std_estimate", 1)
-            inputs += [self._stiffness, self._noise]
-        self._state = self.DeclareDiscreteState(2)
+            self._identified = self.DeclareVectorInputPort("stiffness_identified", 1)
+            inputs += [self._stiffness, self._noise, self._identified]
+        self._state = self.DeclareDiscreteState(2 if schedule is None else 3)
         self.DeclarePeriodicDiscreteUpdateEvent(
             period_sec=period, offset_sec=0.0, update=self._UpdateIntegral
         )
@@ -109,9 +120,9 @@ class PiDampingLaw(LeafSystem):
             )
         else:
             gain_tickets = depends_on(
-                self, self._stiffness, self._noise, self._desired, state=False
+                self, self._stiffness, self._noise, self._desired, self._error, self._identified
             )
-            # (b_PI, k_p, k_i) of this tick.
+            # (b_PI, k_p, k_i, held, samples in band) of this tick.
             self._gains = self.DeclareCacheEntry(
                 description="pi_gains",
                 value_producer=ValueProducer(
@@ -123,17 +134,34 @@ class PiDampingLaw(LeafSystem):
 
     def _CalcGains(self, context: Context, value: AbstractValue) -> None:
         s = self._schedule
-        b_pi, kp, ki = scheduled_pi(
-            s.rules,
+        desired = self._desired.Eval(context).item()
+        noise = self._noise.Eval(context).item()
+        error = self._error.Eval(context).item()
+        eps, h = switch_band(s.rules, desired_force=desired, noise_std=noise)
+        settled = float(
+            settled_samples(
+                context.get_discrete_state_vector()[2],
+                force_error=error,
+                threshold=eps,
+                hysteresis=h,
+            )
+        )
+        args = dict(
             mass=s.mass,
             damping=s.damping,
             stiffness=self._stiffness.Eval(context).item(),
             dead_time=s.dead_time,
             period=s.period,
-            desired_force=self._desired.Eval(context).item(),
-            noise_std=self._noise.Eval(context).item(),
+            desired_force=desired,
+            noise_std=noise,
         )
-        value.set_value((float(b_pi), float(kp), float(ki)))
+        fast = False
+        if self._identified.Eval(context).item() > 0.5:
+            fast = bool(abs(error) > eps)
+            b_pi, kp, ki = identified_pi(s.rules, fast=fast, settled=settled, **args)
+        else:
+            b_pi, kp, ki = scheduled_pi(s.rules, **args)
+        value.set_value((float(b_pi), float(kp), float(ki), fast, settled))
 
     def _CalcIncrement(self, context: Context, output: BasicVector) -> None:
         output.SetAtIndex(0, self._gains.Eval(context)[0] - self._schedule.damping)
@@ -147,7 +175,7 @@ class PiDampingLaw(LeafSystem):
 
     def _integral_now(self, context: Context, error: float) -> float:
         """The integral the output uses this tick (the entry value on a switch-in)."""
-        integral, was_active = context.get_discrete_state_vector().value().tolist()
+        integral, was_active = context.get_discrete_state_vector().value().tolist()[:2]
         if was_active:
             return integral
         fuzzy_damping = (
@@ -157,7 +185,7 @@ class PiDampingLaw(LeafSystem):
         if self._schedule is None:
             handover = fuzzy_damping * self._velocity.Eval(context).item()
             return entry_integral(self._params, integral, error, handover)
-        b_pi, kp, _ = self._gains.Eval(context)
+        b_pi, kp = self._gains.Eval(context)[:2]
         handover = (fuzzy_damping - (b_pi - self._schedule.damping)) * self._velocity.Eval(
             context
         ).item()
@@ -175,6 +203,9 @@ class PiDampingLaw(LeafSystem):
 
     def _UpdateIntegral(self, context: Context, discrete_state: DiscreteValues) -> None:
         branch = self._branch.Eval(context)
+        if self._schedule is not None:
+            gains = self._gains.Eval(context)
+            discrete_state.get_mutable_vector().SetAtIndex(2, gains[4])
         if branch is None:
             if context.get_discrete_state_vector()[1]:
                 discrete_state.get_mutable_vector().SetAtIndex(1, 0.0)
@@ -183,13 +214,14 @@ class PiDampingLaw(LeafSystem):
         if self._schedule is None:
             new = clamp_integral(self._params, integral + error * self._period)
         else:
-            ki = self._gains.Eval(context)[2]
-            saturated = velocity_saturated(
+            # Held while the velocity clamp saturates or the identified mode is outside ε.
+            saturated = gains[3] or velocity_saturated(
                 self._velocity.Eval(context).item(), error, self._impedance.max_velocity
             )
             new = float(
                 advance_force_integral(
-                    self._params, integral, ki, error, self._period, saturated=saturated
+                    self._params, integral, gains[2], error, self._period, saturated=saturated
                 )
             )
-        discrete_state.set_value([new, 1.0])
+        discrete_state.get_mutable_vector().SetAtIndex(0, new)
+        discrete_state.get_mutable_vector().SetAtIndex(1, 1.0)

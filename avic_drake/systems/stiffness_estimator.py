@@ -11,7 +11,7 @@ from pydrake.systems.framework import (
     ValueProducer,
 )
 
-from avic_drake.control.estimator_state import advance_packed, initial_packed
+from avic_drake.control.estimator_state import advance_packed, initial_packed, packed_identified
 from avic_drake.control.stiffness_estimator import StiffnessEstimatorParams
 from avic_drake.systems._ports import depends_on
 
@@ -27,6 +27,7 @@ class StiffnessNoiseEstimator(LeafSystem):
         output_ports:
         - stiffness_estimate
         - noise_std_estimate
+        - stiffness_identified
 
     The math is ``control/stiffness_estimator.py``, stepped by
     ``control/estimator_state.advance_packed``; the state is the packed vector (k̂_e,
@@ -60,6 +61,13 @@ class StiffnessNoiseEstimator(LeafSystem):
         )
         self.DeclareVectorOutputPort("stiffness_estimate", 1, self._CalcStiffness, tickets)
         self.DeclareVectorOutputPort("noise_std_estimate", 1, self._CalcNoise, tickets)
+        # 1 once k̂_e is identified (``stiffness_estimator.identified``), else 0.
+        self.DeclareVectorOutputPort(
+            "stiffness_identified",
+            1,
+            lambda context, output: output.SetAtIndex(0, self._step.Eval(context)[3]),
+            tickets,
+        )
 
     @property
     def params(self) -> StiffnessEstimatorParams:
@@ -72,7 +80,8 @@ class StiffnessNoiseEstimator(LeafSystem):
             self._force.Eval(context).item(),
             self._position.Eval(context).item(),
         )
-        value.set_value((new, stiffness, noise))
+        identified = bool(packed_identified(self._params, new, noise))
+        value.set_value((new, stiffness, noise, 1.0 if identified else 0.0))
 
     def _CalcStiffness(self, context: Context, output: BasicVector) -> None:
         output.SetAtIndex(0, self._step.Eval(context)[1])

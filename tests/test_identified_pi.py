@@ -1,0 +1,210 @@
+"""Iteration 4 of the robust AVIC: the identified PI mode (``docs/robust_avic.md``).
+
+Once the estimator reports k̂_e identified, the switch holds PI for every |e_f| (P only,
+at the noise-free crossover, outside ε; a crossover decaying to the noise cap inside).
+Each part is tested on its pure function, then closed-loop on the batch engine (the same
+laws as the diagram, checked against it here too), against the same AVIC with the
+identified mode off (``estimator.identified_tolerance: 0``, the iteration-3 behaviour).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from avic_drake.batch import simulate_batch
+from avic_drake.batch_inputs import BatchRun
+from avic_drake.control.config import AdaptiveVariableImpedance
+from avic_drake.control.errors import ControllerConfigError
+from avic_drake.control.gain_schedule import (
+    RobustDefaults,
+    crossover_limit,
+    identified_pi,
+    scheduled_pi,
+    settled_samples,
+)
+from avic_drake.control.impedance import ImpedanceParams
+from avic_drake.control.stiffness_estimator import (
+    StiffnessEstimatorParams,
+    StiffnessEstimatorState,
+    estimator_step,
+    identified,
+)
+from avic_drake.control.switching import Mode, dwell_step, identified_switch
+from avic_drake.plants.reduced import ReducedEnvironment
+from avic_drake.scenario import Scenario
+from avic_drake.schedule import Schedule
+from avic_drake.simulation import simulate_controller
+from avic_drake.systems.sensor import SensorParams
+
+T = 1e-3
+RULES = RobustDefaults()
+GAIN_ARGS = dict(mass=1.0, damping=400.0, dead_time=1.5 * T, period=T, desired_force=5.0)
+
+
+def _press(stiffness: float, noise: float, steps: int, seed: int = 0):
+    """A slow press (1 mm over ``steps`` samples) on a spring at 0; the identified flag."""
+    params = StiffnessEstimatorParams()
+    rng = np.random.default_rng(seed)
+    state = StiffnessEstimatorState.initial(params)
+    flags = []
+    for i in range(steps):
+        x = 1e-3 * (i + 1) / steps
+        f = stiffness * x + noise * rng.standard_normal()
+        state = estimator_step(params, state, f, x)
+        sigma = state.noise_std(params)
+        flags.append(
+            bool(identified(params, state.stiffness, state.information, state.noise_samples, sigma))
+        )
+    return state, np.array(flags)
+
+
+def test_identified_needs_information_warmup_and_a_small_standard_error() -> None:
+    params = StiffnessEstimatorParams()
+    prior = params.prior_information
+    # No excited update yet (prior information): not identified even with σ̂ = 0.
+    assert not identified(params, 500.0, prior, 100.0, 0.0)
+    # Warm-up not reached.
+    assert not identified(params, 500.0, 1e-6, params.identified_warmup - 1, 0.0)
+    assert identified(params, 500.0, 1e-6, params.identified_warmup, 0.0)
+    # Standard error sqrt(2 σ² / P⁻¹) / k̂ against the 5 % tolerance: 0.1 N on 500 N/m
+    # needs P⁻¹ >= 2 (0.1)² / (0.05 500)² = 3.2e-5 m².
+    assert not identified(params, 500.0, 3.1e-5, 100.0, 0.1)
+    assert identified(params, 500.0, 3.3e-5, 100.0, 0.1)
+    off = dataclasses.replace(params, identified_tolerance=0.0)
+    assert not identified(off, 500.0, 1.0, 100.0, 0.0)
+
+
+def test_an_ideal_press_identifies_within_tens_of_samples_and_noise_does_not() -> None:
+    """Ideal sensor: identified within 30 samples of a 1 mm press, k̂_e within 10 %.
+    0.3 N of noise on 500 N/m: the same press (0.5 N of force) never identifies."""
+    state, flags = _press(500.0, 0.0, 200)
+    assert flags.any() and int(np.argmax(flags)) < 30
+    # The bounded decrease leaves a small overestimate, the safe side for the PI gain.
+    assert 500.0 <= state.stiffness <= 550.0
+    _, noisy = _press(500.0, 0.3, 200, seed=1)
+    assert not noisy.any()
+
+
+def test_identified_pi_fast_is_p_only_below_the_noise_free_crossover() -> None:
+    b_pi, kp, ki = identified_pi(
+        RULES, stiffness=2000.0, noise_std=0.3, fast=True, settled=0.0, **GAIN_ARGS
+    )
+    free = crossover_limit(RULES, mass=1.0, damping=b_pi, dead_time=1.5 * T)
+    assert ki == 0.0
+    assert (1.0 + kp) * 2000.0 / b_pi == pytest.approx(RULES.fast_crossover_fraction * free)
+    with pytest.raises(ControllerConfigError, match="robust.fast_crossover_fraction"):
+        RobustDefaults(fast_crossover_fraction=1.5).validate()
+
+
+def test_identified_pi_in_band_decays_to_the_capped_gains() -> None:
+    """Without noise the in-band gains are the scheduled PI's exactly; under noise the
+    crossover starts at ω_free, falls monotonically with the samples in band, and ends on
+    the noise-capped gains of ``scheduled_pi``."""
+    for k in (100.0, 5000.0):
+        ideal = identified_pi(
+            RULES, stiffness=k, noise_std=0.0, fast=False, settled=7.0, **GAIN_ARGS
+        )
+        assert ideal == scheduled_pi(RULES, stiffness=k, noise_std=0.0, **GAIN_ARGS)
+    capped = scheduled_pi(RULES, stiffness=2000.0, noise_std=0.2, **GAIN_ARGS)
+    gains = [
+        identified_pi(RULES, stiffness=2000.0, noise_std=0.2, fast=False, settled=n, **GAIN_ARGS)
+        for n in (0.0, 10.0, 100.0, 1e4, 1e9)
+    ]
+    crossovers = [(1.0 + kp) * 2000.0 / b for b, kp, _ in gains]
+    assert all(a >= b for a, b in zip(crossovers[:-1], crossovers[1:], strict=True))
+    assert crossovers[0] > 10.0 * crossovers[-1]
+    assert gains[-1][1] == pytest.approx(capped[1]) and gains[-1][2] == pytest.approx(capped[2])
+    assert crossovers[0] == pytest.approx(
+        crossover_limit(RULES, mass=1.0, damping=gains[0][0], dead_time=1.5 * T)
+    )
+
+
+def test_settled_samples_reset_outside_the_band_only() -> None:
+    assert settled_samples(41.0, force_error=0.5, threshold=0.8, hysteresis=0.1) == 42.0
+    assert settled_samples(41.0, force_error=-0.85, threshold=0.8, hysteresis=0.1) == 42.0
+    assert settled_samples(41.0, force_error=0.95, threshold=0.8, hysteresis=0.1) == 0.0
+
+
+def test_identified_switch_holds_pi_for_every_error_and_skips_the_dwell() -> None:
+    fuzzy, pi = float(Mode.FUZZY), float(Mode.PI)
+    band, dwell = identified_switch(0.8, 50, True, fuzzy)
+    assert band == np.inf and dwell == 0.0
+    # A 10 N error, 3 samples into the fuzzy mode: PI at once.
+    assert dwell_step(band, 0.1, dwell, 10.0, fuzzy, 3.0)[0] == pi
+    # Not identified: Eq. 21 with the dwell, as before.
+    band, dwell = identified_switch(0.8, 50, False, fuzzy)
+    assert dwell_step(band, 0.1, dwell, 0.5, fuzzy, 3.0)[0] == fuzzy
+    with pytest.raises(ControllerConfigError, match="estimator.identified_tolerance"):
+        dataclasses.replace(StiffnessEstimatorParams(), identified_tolerance=-1.0).validate()
+
+
+def _avic(**estimator) -> AdaptiveVariableImpedance:
+    return AdaptiveVariableImpedance(
+        name="AVIC",
+        impedance=ImpedanceParams(mass=1.0, damping=400.0),
+        estimator=dataclasses.replace(StiffnessEstimatorParams(), **estimator),
+    )
+
+
+def _run(config, stiffness, desired, noise=0.0, duration=4.0):
+    environment = ReducedEnvironment(
+        stiffness=Schedule(times=[0.0], values=[stiffness])
+        if np.isscalar(stiffness)
+        else stiffness,
+        desired_force=desired,
+    )
+    run = BatchRun(controller=config, environment=environment, sensor=SensorParams(noise_std=noise))
+    columns = simulate_batch([run], duration=duration).columns
+    force = columns["contact_force"][0]
+    f_d = columns["desired_force"][0]
+    return force, f_d, columns["mode"][0]
+
+
+ITERATION_3 = dict(contact_force=0.05, max_decrease=0.2, identified_tolerance=0.0)
+
+
+@pytest.mark.parametrize("stiffness", [100.0, 5000.0])
+def test_identified_mode_settles_faster_on_ideal_surfaces(stiffness) -> None:
+    """f_d 5 -> 20 N at 2 s on an ideal sensor: IAE at most half of iteration 3's, the step
+    taken in PI (one mode switch in the whole run), overshoot below 5 % of the step, no
+    steady-state error."""
+    desired = Schedule(times=[0.0, 2.0], values=[5.0, 20.0])
+    iae = {}
+    for name, config in (("new", _avic()), ("old", _avic(**ITERATION_3))):
+        force, f_d, mode = _run(config, stiffness, desired)
+        iae[name] = np.abs(force - f_d).sum() * T
+        if name == "new":
+            assert int(np.sum(np.diff(mode) != 0)) == 1
+            after = force[2000:]
+            assert after.max() - 20.0 < 0.05 * 15.0
+            assert np.abs(force[-800:] - 20.0).mean() < 1e-6
+    assert iae["new"] < 0.5 * iae["old"]
+
+
+def test_noisy_surface_keeps_the_fuzzy_bridge_and_the_steady_state_bound() -> None:
+    """0.3 N of noise on 500 N/m: never identified, so the run is iteration 3's law with the
+    new estimator defaults; its true-force steady-state error stays within IC's + 0.2 % f_d
+    (IC 0.057 N here, a transient tail at 4 s)."""
+    force, f_d, mode = _run(_avic(), 500.0, Schedule.constant(5.0), noise=0.3)
+    assert np.abs(force[-800:] - 5.0).mean() < 0.0574 + 0.01
+    assert int(np.sum(np.diff(mode) != 0)) <= 3
+
+
+def test_diagram_equals_the_batch_engine_in_the_identified_mode() -> None:
+    """The LeafSystems (estimator's ``stiffness_identified`` port, the switch and the PI
+    law's samples-in-band state) against the batch engine, through an f_d step."""
+    environment = ReducedEnvironment(
+        stiffness=Schedule.constant(100.0),
+        desired_force=Schedule(times=[0.0, 0.5], values=[5.0, 15.0]),
+    )
+    scenario = Scenario(duration=1.0, environment=environment, controllers=[_avic()])
+    diagram = simulate_controller(scenario, scenario.controllers[0]).columns
+    batch = simulate_batch(
+        [BatchRun(controller=scenario.controllers[0], environment=environment)], duration=1.0
+    ).columns
+    np.testing.assert_allclose(diagram["contact_force"], batch["contact_force"][0], atol=1e-9)
+    np.testing.assert_array_equal(diagram["mode"], batch["mode"][0])
+    assert int(np.sum(np.diff(diagram["mode"]) != 0)) == 1
