@@ -453,7 +453,8 @@ def identified_pi(
 ):
     """(b_PI, k_p, k_i) of the identified PI mode (module docstring): ω_c =
     ``fast_crossover_fraction`` · ω_free where ``fast`` (|e_f| outside the band), else
-    max(noise cap, ω_free n0 / (n0 + ``settled``)); the gains at that ω_c as :func:`pi_gains` (k_i = 0 where ``fast``). Floats or arrays."""
+    max(noise cap, ω_free n0 / (n0 + ``settled``)); the gains at that ω_c as
+    :func:`pi_gains` (k_i = 0 where ``fast``). Floats or arrays."""
     nominal = nominal_damping(
         rules, damping=damping, stiffness=stiffness, dead_time=dead_time, mass=mass
     )
