@@ -33,6 +33,7 @@ from avic_drake.control.ripple_filter import (
 )
 from avic_drake.control.sampled_loop import impedance_controller
 from avic_drake.control.sampled_stability import SampledStabilityError, check_controller
+from avic_drake.control.stiffness_estimator import StiffnessEstimatorParams
 from avic_drake.control.switching import SwitchParams
 from avic_drake.plants.reduced import ReducedEnvironment
 from avic_drake.scenario import Scenario, load_scenario
@@ -42,6 +43,10 @@ from avic_drake.systems.ripple_filter import MovingAverageForceFilter
 from avic_drake.systems.sensor import SensorParams
 
 F_D = 15.0
+#: The estimator of trimming_cell_heavy_cut's AVIC (iteration 3: no identified PI mode).
+CELL_ESTIMATOR = StiffnessEstimatorParams(
+    contact_force=0.05, max_decrease=0.2, identified_tolerance=0.0
+)
 # The paper's threshold ε, which trimming_cell's AVIC runs with.
 PAPER_EPSILON = 0.8
 
@@ -52,6 +57,7 @@ def _cell_avic() -> AdaptiveVariableImpedance:
     (avic,) = [c for c in scenario.controllers if c.name == "AVIC"]
     assert avic.schedule and avic.force_filter_window == 20
     assert avic.robust.pi_damping_fraction == 1.0
+    assert avic.estimator == CELL_ESTIMATOR
     return avic
 
 
@@ -160,6 +166,7 @@ def _clamped_presses(cases: list[tuple[float, float]], *, anti_windup: bool = Tr
             controller=AdaptiveVariableImpedance(
                 impedance=ImpedanceParams(damping=400.0, max_velocity=0.05),
                 robust=RobustDefaults(pi_damping_fraction=fraction),
+                estimator=CELL_ESTIMATOR,
             ),
             environment=ReducedEnvironment(
                 stiffness=Schedule.constant(stiffness), desired_force=Schedule.constant(F_D)

@@ -95,6 +95,11 @@ def test_identified_pi_fast_is_p_only_below_the_noise_free_crossover() -> None:
     free = crossover_limit(RULES, mass=1.0, damping=b_pi, dead_time=1.5 * T)
     assert ki == 0.0
     assert (1.0 + kp) * 2000.0 / b_pi == pytest.approx(RULES.fast_crossover_fraction * free)
+    # On 1e5 N/m, k̂_e / b_PI = 250 1/s is above ω_free: never weaker than IC (k_p >= 0).
+    _, kp, _ = identified_pi(
+        RULES, stiffness=1e5, noise_std=0.0, fast=True, settled=0.0, **GAIN_ARGS
+    )
+    assert kp == 0.0
     with pytest.raises(ControllerConfigError, match="robust.fast_crossover_fraction"):
         RobustDefaults(fast_crossover_fraction=1.5).validate()
 

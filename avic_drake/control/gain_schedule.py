@@ -475,5 +475,8 @@ def identified_pi(
     decayed = minimum(free * n0 / (n0 + settled), free)
     w = where(fast, rules.fast_crossover_fraction * free, maximum(capped, decayed))
     gain = maximum(w * b_pi / stiffness, rules.min_gain_fraction)
+    # Outside ε never weaker than IC's own feedback at b_PI (1 + k_p >= 1): on the stiffest
+    # surfaces k̂_e / b_PI is above ω_free, and b_PI >= b_low keeps that loop damped.
+    gain = where(fast, maximum(gain, 1.0), gain)
     ratio = where(w < free, rules.noise_integral_ratio, rules.integral_ratio)
     return b_pi, gain - 1.0, where(fast, 0.0, gain * w / ratio)

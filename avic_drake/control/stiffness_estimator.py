@@ -152,7 +152,7 @@ class StiffnessEstimatorParams:
     # at most this [-]; >= 0, 0 never (module doc, :func:`identified`).
     identified_tolerance: float = 0.05
     # ... and only after this many noise samples in contact (σ̂ warmed up) [samples]; >= 0.
-    identified_warmup: float = 10.0
+    identified_warmup: float = 5.0
 
     def validate(self, prefix: str = "estimator") -> None:
         """Raise ControllerConfigError naming the first field that breaks its rule."""
