@@ -348,6 +348,9 @@ def simulate_batch(
                     entry,
                 )
             integral_now = np.where(was_active, integral, entry)
+            if any_scheduled:
+                # The identified mode outside ε is P only, from J = 0 (gain_schedule doc).
+                integral_now = np.where(fast, 0.0, integral_now)
             force = pi_damping_force(pi, error, integral_now)
             if any_scheduled:
                 force = np.where(scheduled, kp_s * error + integral_now, force)
@@ -394,8 +397,7 @@ def simulate_batch(
                         ki_s,
                         error,
                         period,
-                        saturated=fast
-                        | velocity_saturated(velocity_now, error, impedance.max_velocity),
+                        saturated=velocity_saturated(velocity_now, error, impedance.max_velocity),
                     ),
                     advanced,
                 )

@@ -1,7 +1,8 @@
 """Iteration 4 of the robust AVIC: the identified PI mode (``docs/robust_avic.md``).
 
-Once the estimator reports k̂_e identified, the switch holds PI for every |e_f| (P only,
-at the noise-free crossover, outside ε; a crossover decaying to the noise cap inside).
+Once the estimator reports k̂_e identified (by its gated increments or, under noise, by a
+level least-squares fit of the first press), the switch holds PI for every |e_f| (P only
+from J = 0 outside ε; a crossover decaying to the noise cap inside).
 Each part is tested on its pure function, then closed-loop on the batch engine (the same
 laws as the diagram, checked against it here too), against the same AVIC with the
 identified mode off (``estimator.identified_tolerance: 0``, the iteration-3 behaviour).
@@ -16,7 +17,7 @@ import pytest
 
 from avic_drake.batch import simulate_batch
 from avic_drake.batch_inputs import BatchRun
-from avic_drake.control.config import AdaptiveVariableImpedance
+from avic_drake.control.config import AdaptiveVariableImpedance, ConstantImpedance
 from avic_drake.control.errors import ControllerConfigError
 from avic_drake.control.gain_schedule import (
     RobustDefaults,
@@ -189,13 +190,54 @@ def test_identified_mode_settles_faster_on_ideal_surfaces(stiffness) -> None:
     assert iae["new"] < 0.5 * iae["old"]
 
 
-def test_noisy_surface_keeps_the_fuzzy_bridge_and_the_steady_state_bound() -> None:
-    """0.3 N of noise on 500 N/m: never identified, so the run is iteration 3's law with the
-    new estimator defaults; its true-force steady-state error stays within IC's + 0.2 % f_d
-    (IC 0.057 N here, a transient tail at 4 s)."""
-    force, f_d, mode = _run(_avic(), 500.0, Schedule.constant(5.0), noise=0.3)
-    assert np.abs(force[-800:] - 5.0).mean() < 0.0574 + 0.01
-    assert int(np.sum(np.diff(mode) != 0)) <= 3
+@pytest.mark.parametrize("noise, stiffness", [(0.3, 500.0), (0.1, 5000.0)])
+def test_level_fit_identifies_a_noisy_press(noise, stiffness) -> None:
+    """The matrix's noise_0.3 and noise_0.1_ke_5000: the gated increments alone never reach
+    a 5 % standard error in the press (level_window 0); the level fit does, which cuts
+    the IAE by a quarter or more; the true-force steady-state error stays within IC's +
+    0.2 % f_d."""
+    ic_force, _, _ = _run(ConstantImpedance(name="IC"), stiffness, Schedule.constant(5.0), noise)
+    ic_ss = np.abs(ic_force[-800:] - 5.0).mean()
+    iae = {}
+    for window in (300.0, 0.0):
+        force, f_d, mode = _run(
+            _avic(level_window=window), stiffness, Schedule.constant(5.0), noise
+        )
+        iae[window] = np.abs(force - f_d).sum() * T
+        assert np.abs(force[-800:] - 5.0).mean() <= ic_ss + 0.002 * 5.0
+        assert int(np.sum(np.diff(mode) != 0)) <= 3
+    assert iae[300.0] < 0.75 * iae[0.0]  # measured 0.52x and 0.65x
+
+
+def test_level_fit_estimate_and_its_upper_bound_on_a_noisy_ramp() -> None:
+    """Open loop, 0.3 N of noise, a 10 mm press on 500 N/m from a 1 N preload over 200
+    samples: the level fit hands over k̂_e within 10 % and identified; while it runs its
+    bound k̃ + 3 standard errors pulls k̂_e down from k_max without going below k_e / 1.3.
+    Without the fit (level_window 0) k̂_e is never identified."""
+    results = {}
+    for window in (300.0, 0.0):
+        params = StiffnessEstimatorParams(level_window=window)
+        rng = np.random.default_rng(5)
+        state = StiffnessEstimatorState.initial(params, position=0.002)
+        flags, lowest = [], np.inf
+        for i in range(200):
+            x = 0.002 + 0.01 * i / 200
+            f = 500.0 * x + 0.3 * rng.standard_normal()
+            state = estimator_step(params, state, f, x)
+            lowest = min(lowest, float(state.stiffness))
+            sigma = state.noise_std(params)
+            flags.append(
+                bool(
+                    identified(
+                        params, state.stiffness, state.information, state.noise_samples, sigma
+                    )
+                )
+            )
+        results[window] = (float(state.stiffness), any(flags), lowest)
+    k_hat, was_identified, lowest = results[300.0]
+    assert was_identified and k_hat == pytest.approx(500.0, rel=0.1)
+    assert lowest > 500.0 / 1.3
+    assert not results[0.0][1]
 
 
 def test_diagram_equals_the_batch_engine_in_the_identified_mode() -> None:

@@ -169,11 +169,18 @@ def test_scheduled_config_fields_are_validated() -> None:
 
 @pytest.mark.parametrize("seed", [1, 2, 3])
 def test_noise_capped_pi_leaves_no_tail_above_ic(seed: int) -> None:
-    """b_d 400, σ 0.3 N: the noise caps the PI crossover near IC's own k_e / b_d. With the
-    integral zero at ω_c / 5 (before) the loop left a slow overshooting tail, true-force ss
-    error 2x IC's at 4 s; with ω_c / 20 (the default) it is within 0.2 % f_d of IC's."""
+    """b_d 400, σ 0.3 N, k̂_e not identified: the noise caps the PI crossover near IC's own
+    k_e / b_d. With the integral zero at ω_c / 5 (before) the loop left a slow overshooting
+    tail, true-force ss error 2x IC's at 4 s; with ω_c / 20 (the default) it is within
+    0.2 % f_d of IC's."""
     ic = _late_error(0.3, 0.0, seed, ConstantImpedance())
     robust = _robust(400.0)
+    # The regime where the noise cap holds from the first PI entry: k̂_e never identified
+    # (iteration 4 identifies this press, tests/test_identified_pi.py).
+    robust = dataclasses.replace(
+        robust,
+        estimator=dataclasses.replace(robust.estimator, identified_tolerance=0.0, level_window=0),
+    )
     before = dataclasses.replace(
         robust, robust=dataclasses.replace(robust.robust, noise_integral_ratio=5.0)
     )

@@ -262,7 +262,8 @@ def test_estimator_upper_bound_lowers_the_conservative_start_on_a_slow_noisy_pre
     rng = np.random.default_rng(7)
     finals = []
     for margin in (4.0, 0.0):
-        params = StiffnessEstimatorParams(upper_bound_margin=margin)
+        # The increment rule alone (the level fit's own bound is off).
+        params = StiffnessEstimatorParams(upper_bound_margin=margin, level_window=0)
         x0 = 1.0 / k  # 1 N preload, in contact
         state = StiffnessEstimatorState.initial(params, k.shape, position=x0)
         lowest = np.full(k.shape, np.inf)

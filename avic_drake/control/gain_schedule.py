@@ -42,13 +42,16 @@ rule in the quantities it acts on; ``docs/robust_avic.md`` gives the measurement
   the momentum of a velocity-clamped approach (:func:`pi_damping`).
 * **Identified PI mode (iteration 4).** Once the estimator says k̂_e is identified
   (``stiffness_estimator.identified``) the switch holds PI for every |e_f|: the fuzzy
-  mode, model-free, only bridges the identification. Outside ε + h the PI mode runs at the
-  noise-free crossover ω_free with the integral held (P only: the k_d = 0 impedance
-  integrates e_f already; the integral wound up on a large step overshot f_d by 22 %).
-  Inside the band ω_c starts at ω_free and decays as ω_free n0 / (n0 + n) (n samples in
-  band, n0 = ``identified_decay`` / (ω_free T)) down to the noise cap, so a noisy
-  steady state still passes no more noise than IC while the transient is fast
-  (:func:`identified_pi`). A deviation from Eq. 21, which switches on |e_f| alone.
+  mode, model-free, only bridges the identification. Outside ε the PI mode is P only, with
+  J = 0, at ``fast_crossover_fraction`` · ω_free (0.7: an f_d step overshoots 3.7 %, not 8 %)
+  and never weaker than IC (1 + k_p >= 1). The k_d = 0 impedance integrates e_f already,
+  so that loop's equilibrium is e_f = 0; an integral running there wound up on a large
+  step and overshot f_d by 22 %, and one held at its value left e_f = -J / (1 + k_p)
+  outside ε for good. Inside ε ω_c starts at ω_free and decays as ω_free n0 / (n0 + n)
+  (n samples in band, n0 = ``identified_decay`` / (ω_free T)) down to the noise cap, so a
+  noisy steady state passes no more noise than IC while the transient is fast; the
+  integral zero is at ω_c / ``integral_ratio`` until the cap binds (:func:`identified_pi`).
+  A deviation from Eq. 21, which switches on |e_f| alone.
 * **Integral across excursions.** The PI integral is kept as a force J = k_i ∫e_f
   (J(k+1) = J + T k_i(k) e_f(k)), so a change of the scheduled k_i does not bump u, and
   it is carried through fuzzy excursions (``PiParams.integral_on_entry = "carry"``).
@@ -478,5 +481,6 @@ def identified_pi(
     # Outside ε never weaker than IC's own feedback at b_PI (1 + k_p >= 1): on the stiffest
     # surfaces k̂_e / b_PI is above ω_free, and b_PI >= b_low keeps that loop damped.
     gain = where(fast, maximum(gain, 1.0), gain)
-    ratio = where(w < free, rules.noise_integral_ratio, rules.integral_ratio)
+    # ω_c / noise_integral_ratio only where the noise cap itself binds (as pi_gains).
+    ratio = where((w < free) & (w <= capped), rules.noise_integral_ratio, rules.integral_ratio)
     return b_pi, gain - 1.0, where(fast, 0.0, gain * w / ratio)

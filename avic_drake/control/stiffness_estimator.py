@@ -60,9 +60,21 @@ position, so a ±10 mm offset does not bias k̂_e. Three additions make it robus
   (``identified_warmup`` samples in contact), and a relative standard error of the
   increment RLS, sqrt(2 σ̂² / P⁻¹) / k̂_e (each increment carries the noise of two
   samples), of at most ``identified_tolerance``. An ideal sensor identifies k_e within
-  the first samples of motion; 0.1 N of noise on 5000 N/m needs more motion than the
-  press gives, so the estimate is never "identified" there and AVIC keeps the fuzzy mode
-  outside ε.
+  the first samples of motion.
+- **Level least squares for the first identification** (iteration 4). Under noise the
+  gated increments are too few: 0.3 N on 500 N/m gives about 4 updates in a press to 5 N,
+  against about 44 for a 5 % standard error. So from the first sample clearly in contact
+  (y > ``contact_force`` + 3 σ̂, σ̂ warmed up) an ordinary least squares on levels,
+  f = k̃ (x - x_0) + c̃ over every sample pressed at least as deep as x_0 (a force gate
+  would censor the noise and bias k̃ low), runs for ``level_window`` samples. Its standard
+  error is σ̂ sqrt(P00) with P = (Σ φ φᵀ)⁻¹; unbiased for white noise, because the command
+  x_c(k - n) depends only on earlier samples. While it runs, k̂_e <= k̃ +
+  ``level_upper_bound`` standard errors (it only lowers the conservative start). Once its
+  standard error is below half of ``identified_tolerance`` (the margin keeps the result
+  identified through the increment RLS's forgetting), k̂_e and the information are set to
+  its result (P⁻¹ = 2 / P00, the same standard error) and it stops; a jump restarts it.
+  Bias it does not remove: a surface that moves during the press (1 mm at 0.5 Hz moves
+  about 0.3 mm in a 200 ms press), and a lag modelled as a pure delay (exact on a ramp).
 - **Stiffness jumps.** A one-sample force change larger than both ``jump_noise`` · √2 σ̂
   and ``jump_fraction`` · y_{k-1} that the commanded motion does not explain (|k̂ Δx| <
   half of it) is a step of the environment at a fixed penetration. With the surface
@@ -153,6 +165,12 @@ class StiffnessEstimatorParams:
     identified_tolerance: float = 0.05
     # ... and only after this many noise samples in contact (σ̂ warmed up) [samples]; >= 0.
     identified_warmup: float = 5.0
+    # Level least squares on f = k (x - x_0) + c for the first identification: it runs this
+    # many contact samples from the first contact (and from each jump) [samples]; >= 0, 0
+    # off (module doc).
+    level_window: float = 300.0
+    # While it runs, k̂_e <= k̃ + this · its standard error [-]; >= 0, 0 off.
+    level_upper_bound: float = 3.0
 
     def validate(self, prefix: str = "estimator") -> None:
         """Raise ControllerConfigError naming the first field that breaks its rule."""
@@ -185,6 +203,8 @@ class StiffnessEstimatorParams:
             "upper_bound_warmup",
             "identified_tolerance",
             "identified_warmup",
+            "level_window",
+            "level_upper_bound",
         ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
@@ -197,6 +217,23 @@ class StiffnessEstimatorParams:
             raise ControllerConfigError(
                 f"{prefix}.noise_correlation must be in [0, 1), got {self.noise_correlation}"
             )
+
+
+#: The level least squares' fields of the state, in packed order (after ``jumps``).
+LEVEL_FIELDS = (
+    "level_phase",
+    "level_samples",
+    "level_anchor",
+    "level_stiffness",
+    "level_offset",
+    "level_p00",
+    "level_p01",
+    "level_p11",
+)
+#: Its prior covariance (P00 [1/m²], P11 [-]): weak against any contact data.
+LEVEL_PRIOR = (1e12, 1e6)
+#: The level estimate is handed over at this fraction of ``identified_tolerance``.
+LEVEL_MARGIN = 0.5
 
 
 @dataclasses.dataclass
@@ -225,6 +262,17 @@ class StiffnessEstimatorState:
     excited_samples: np.ndarray
     # Number of stiffness jumps detected (diagnostic).
     jumps: np.ndarray
+    # Level least squares (first identification): phase 0 waiting for contact, 1 running,
+    # 2 done; its samples, anchor x_0 [m], estimate (k̃ [N/m], c̃ [N]) and unscaled
+    # covariance P = (Σ φ φᵀ)⁻¹ (P00 [1/m²], P01 [1/m], P11 [-]).
+    level_phase: np.ndarray
+    level_samples: np.ndarray
+    level_anchor: np.ndarray
+    level_stiffness: np.ndarray
+    level_offset: np.ndarray
+    level_p00: np.ndarray
+    level_p01: np.ndarray
+    level_p11: np.ndarray
 
     @classmethod
     def initial(
@@ -251,6 +299,7 @@ class StiffnessEstimatorState:
             anchor_age=np.zeros(shape),
             excited_samples=np.zeros(shape, int),
             jumps=np.zeros(shape, int),
+            **{name: np.zeros(shape) for name in LEVEL_FIELDS},
         )
 
     def noise_std(self, params: StiffnessEstimatorParams) -> np.ndarray:
@@ -298,6 +347,14 @@ def step_columns(params: StiffnessEstimatorParams, columns: list, y: Real, x: Re
         anchor_age,
         excited_samples,
         jumps,
+        level_phase,
+        level_samples,
+        level_anchor,
+        level_stiffness,
+        level_offset,
+        level_p00,
+        level_p01,
+        level_p11,
         _primed,
     ) = columns[: PRIMED + 1]
     start = PRIMED + 1
@@ -369,6 +426,67 @@ def step_columns(params: StiffnessEstimatorParams, columns: list, y: Real, x: Re
     updated = minimum(updated, bound)
     k = clip(updated, low, high)
     reanchor = contact & (logical_not(anchored) | moved)
+
+    # Level least squares for the first identification (module doc): f = k̃ φ0 + c̃ with
+    # φ = (x - x_0, 1), from the first contact sample (the anchor), for level_window samples.
+    phase = where(jump, 0.0, level_phase)
+    # It starts once the force is clearly in contact (3 σ̂ above the gate, σ̂ warmed up) and
+    # then takes every sample pressed at least as deep as the start, whatever its measured
+    # force: a force gate would censor the noise and bias k̃ low.
+    start = (
+        (phase < 0.5)
+        & (y > contact_force + 3.0 * sigma)
+        & (count >= params.identified_warmup)
+        & (params.level_window > 0)
+    )
+    running = (phase > 0.5) & (phase < 1.5) & (x_now >= level_anchor)
+    x0 = where(start, x_now, level_anchor)
+    lk = where(start, k, level_stiffness)
+    lc = where(start, y, level_offset)
+    p00 = where(start, LEVEL_PRIOR[0], level_p00)
+    p01 = where(start, 0.0, level_p01)
+    p11 = where(start, LEVEL_PRIOR[1], level_p11)
+    samples = where(start, 0.0, level_samples)
+    phi = x_now - x0
+    pp0 = p00 * phi + p01
+    pp1 = p01 * phi + p11
+    den = 1.0 + phi * pp0 + pp1
+    g0 = pp0 / den
+    g1 = pp1 / den
+    residual = y - (lk * phi + lc)
+    lk = where(running, lk + g0 * residual, lk)
+    lc = where(running, lc + g1 * residual, lc)
+    p00, p01, p11 = (
+        where(running, p00 - g0 * pp0, p00),
+        where(running, p01 - g0 * pp1, p01),
+        where(running, p11 - g1 * pp1, p11),
+    )
+    samples = where(running, samples + 1.0, samples)
+    # Half the tolerance: the increment RLS's forgetting and σ̂'s fluctuation then keep the
+    # transferred estimate identified (at the tolerance itself it was lost within samples).
+    tolerance = LEVEL_MARGIN * params.identified_tolerance * lk
+    level_ok = (
+        running
+        & (params.identified_tolerance > 0)
+        & (samples >= params.identified_warmup)
+        & (count >= params.identified_warmup)
+        & (lk > 0)
+        & (sigma * sigma * p00 <= tolerance * tolerance)
+    )
+    # While it runs, k̃ + level_upper_bound standard errors bounds k̂_e from above (it only
+    # lowers it): the conservative start then ends as soon as the press has information.
+    bound_ok = (
+        running & (params.level_upper_bound > 0) & (samples >= params.identified_warmup) & (lk > 0)
+    )
+    upper = lk + params.level_upper_bound * sigma * sqrt(maximum(p00, 0.0))
+    k = clip(where(bound_ok, minimum(k, upper), k), low, high)
+    increment_ok = identified(params, k, information, count, sigma)
+    transfer = level_ok & logical_not(increment_ok)
+    # cov(k̃) = σ² P00 and the increment form's 2 σ² / P⁻¹: the same standard error.
+    k = where(transfer, clip(lk, low, high), k)
+    information = where(transfer, 2.0 / where(transfer, p00, 1.0), information)
+    done = (phase > 0.5) & (level_ok | increment_ok | (samples >= params.level_window))
+    phase = where(start, 1.0, where(done, 2.0, phase))
     return [
         k,
         information,
@@ -380,6 +498,14 @@ def step_columns(params: StiffnessEstimatorParams, columns: list, y: Real, x: Re
         where(reanchor, 0.0, age),
         excited_samples + where(excited, 1.0, 0.0),
         jumps + where(jump, 1.0, 0.0),
+        phase,
+        samples,
+        x0,
+        lk,
+        lc,
+        p00,
+        p01,
+        p11,
         1.0,
         *positions,
         *forces,
@@ -419,6 +545,7 @@ SCALAR_FIELDS = (
     "anchor_age",
     "excited_samples",
     "jumps",
+    *LEVEL_FIELDS,
 )
 #: Index of the "primed" flag (0 until the first sample has filled the histories).
 PRIMED = len(SCALAR_FIELDS)

@@ -171,6 +171,10 @@ class PiDampingLaw(LeafSystem):
             value.set_value(None)
             return
         error = self._error.Eval(context).item()
+        if self._schedule is not None and self._gains.Eval(context)[3]:
+            # The identified mode outside ε is P only, from J = 0 (gain_schedule doc).
+            value.set_value((error, 0.0))
+            return
         value.set_value((error, self._integral_now(context, error)))
 
     def _integral_now(self, context: Context, error: float) -> float:
@@ -214,8 +218,8 @@ class PiDampingLaw(LeafSystem):
         if self._schedule is None:
             new = clamp_integral(self._params, integral + error * self._period)
         else:
-            # Held while the velocity clamp saturates or the identified mode is outside ε.
-            saturated = gains[3] or velocity_saturated(
+            # Held while the velocity clamp saturates (J = 0 outside ε in the identified mode).
+            saturated = velocity_saturated(
                 self._velocity.Eval(context).item(), error, self._impedance.max_velocity
             )
             new = float(
