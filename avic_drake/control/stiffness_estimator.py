@@ -64,7 +64,8 @@ position, so a ±10 mm offset does not bias k̂_e. Three additions make it robus
 - **Level least squares for the first identification** (iteration 4). Under noise the
   gated increments are too few: 0.3 N on 500 N/m gives about 4 updates in a press to 5 N,
   against about 44 for a 5 % standard error. So from the first sample clearly in contact
-  (y > ``contact_force`` + 3 σ̂, σ̂ warmed up) an ordinary least squares on levels,
+  (the mean of the last three forces 5 σ̂ / √3 above ``contact_force``, σ̂ warmed up)
+  an ordinary least squares on levels,
   f = k̃ (x - x_0) + c̃ over every sample pressed at least as deep as x_0 (a force gate
   would censor the noise and bias k̃ low), runs for ``level_window`` samples. Its standard
   error is σ̂ sqrt(P00) with P = (Σ φ φᵀ)⁻¹; unbiased for white noise, because the command
@@ -234,6 +235,8 @@ LEVEL_FIELDS = (
 LEVEL_PRIOR = (1e12, 1e6)
 #: The level estimate is handed over at this fraction of ``identified_tolerance``.
 LEVEL_MARGIN = 0.5
+#: Its start: the mean of the last three forces this many σ̂ / √3 above the contact gate.
+LEVEL_START_SIGMAS = 5.0
 
 
 @dataclasses.dataclass
@@ -430,12 +433,14 @@ def step_columns(params: StiffnessEstimatorParams, columns: list, y: Real, x: Re
     # Level least squares for the first identification (module doc): f = k̃ φ0 + c̃ with
     # φ = (x - x_0, 1), from the first contact sample (the anchor), for level_window samples.
     phase = where(jump, 0.0, level_phase)
-    # It starts once the force is clearly in contact (3 σ̂ above the gate, σ̂ warmed up) and
-    # then takes every sample pressed at least as deep as the start, whatever its measured
-    # force: a force gate would censor the noise and bias k̃ low.
+    # It starts once the force is clearly in contact (the mean of the last three samples
+    # 5 σ̂ / √3 above the gate, σ̂ warmed up: ~3e-7 per sample from noise alone in free
+    # space) and then takes every sample pressed at least as deep as the start, whatever its
+    # measured force: a force gate would censor the noise and bias k̃ low.
+    recent = (forces[0] + forces[1] + forces[2]) / 3.0
     start = (
         (phase < 0.5)
-        & (y > contact_force + 3.0 * sigma)
+        & (recent > contact_force + LEVEL_START_SIGMAS * sigma / math.sqrt(3.0))
         & (count >= params.identified_warmup)
         & (params.level_window > 0)
     )
