@@ -349,8 +349,8 @@ def simulate_batch(
                 )
             integral_now = np.where(was_active, integral, entry)
             if any_scheduled:
-                # The identified mode outside ε is P only, from J = 0 (gain_schedule doc).
-                integral_now = np.where(fast, 0.0, integral_now)
+                # The identified mode is P only, J = 0 (gain_schedule doc).
+                integral_now = np.where(identified, 0.0, integral_now)
             force = pi_damping_force(pi, error, integral_now)
             if any_scheduled:
                 force = np.where(scheduled, kp_s * error + integral_now, force)

@@ -1,8 +1,9 @@
 """Iteration 4 of the robust AVIC: the identified PI mode (``docs/robust_avic.md``).
 
 Once the estimator reports k̂_e identified (by its gated increments or, under noise, by a
-level least-squares fit of the first press), the switch holds PI for every |e_f| (P only
-from J = 0 outside ε; a crossover decaying to the noise cap inside).
+level least-squares fit of the first press), the switch holds PI for every |e_f|, with
+k_i = 0 and J = 0: 0.7 of the noise-free crossover outside ε, a crossover decaying to the
+noise cap inside.
 Each part is tested on its pure function, then closed-loop on the batch engine (the same
 laws as the diagram, checked against it here too), against the same AVIC with the
 identified mode off (``estimator.identified_tolerance: 0``, the iteration-3 behaviour).
@@ -106,14 +107,15 @@ def test_identified_pi_fast_is_p_only_below_the_noise_free_crossover() -> None:
 
 
 def test_identified_pi_in_band_decays_to_the_capped_gains() -> None:
-    """Without noise the in-band gains are the scheduled PI's exactly; under noise the
-    crossover starts at ω_free, falls monotonically with the samples in band, and ends on
-    the noise-capped gains of ``scheduled_pi``."""
+    """k_i = 0 throughout (the k_d = 0 impedance integrates e_f). Without noise the in-band
+    k_p is the scheduled PI's exactly; under noise the crossover starts at ω_free, falls
+    monotonically with the samples in band, and ends on the noise-capped k_p."""
     for k in (100.0, 5000.0):
-        ideal = identified_pi(
+        b, kp, ki = identified_pi(
             RULES, stiffness=k, noise_std=0.0, fast=False, settled=7.0, **GAIN_ARGS
         )
-        assert ideal == scheduled_pi(RULES, stiffness=k, noise_std=0.0, **GAIN_ARGS)
+        reference = scheduled_pi(RULES, stiffness=k, noise_std=0.0, **GAIN_ARGS)
+        assert (b, kp) == reference[:2] and ki == 0.0
     capped = scheduled_pi(RULES, stiffness=2000.0, noise_std=0.2, **GAIN_ARGS)
     gains = [
         identified_pi(RULES, stiffness=2000.0, noise_std=0.2, fast=False, settled=n, **GAIN_ARGS)
@@ -122,7 +124,7 @@ def test_identified_pi_in_band_decays_to_the_capped_gains() -> None:
     crossovers = [(1.0 + kp) * 2000.0 / b for b, kp, _ in gains]
     assert all(a >= b for a, b in zip(crossovers[:-1], crossovers[1:], strict=True))
     assert crossovers[0] > 10.0 * crossovers[-1]
-    assert gains[-1][1] == pytest.approx(capped[1]) and gains[-1][2] == pytest.approx(capped[2])
+    assert gains[-1][1] == pytest.approx(capped[1]) and all(g[2] == 0.0 for g in gains)
     assert crossovers[0] == pytest.approx(
         crossover_limit(RULES, mass=1.0, damping=gains[0][0], dead_time=1.5 * T)
     )

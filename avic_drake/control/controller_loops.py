@@ -79,9 +79,8 @@ def scheduled_avic_loops(
 
     With the identified PI mode (``estimator.identified_tolerance`` > 0, iteration 4) each
     estimate case (not the start: k̂_e = k_max is never identified on a softer surface)
-    adds "PI fast", the P-only loop at the noise-free crossover that runs outside ε, and
-    "PI decay", the in-band loops at ω_free / 2, / 4, / 8 and / 16 under noise (their
-    integral at ω_c / ``noise_integral_ratio``; the noise cap is a floor).
+    adds "PI fast", the P-only loop that runs outside ε, and "PI decay", the P-only in-band
+    loops at ω_free / 2, / 4, / 8 and / 16 under noise (the noise cap is a floor).
     """
     imp = config.impedance
     sensor = sensor or SensorParams()

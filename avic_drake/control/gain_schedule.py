@@ -42,16 +42,18 @@ rule in the quantities it acts on; ``docs/robust_avic.md`` gives the measurement
   the momentum of a velocity-clamped approach (:func:`pi_damping`).
 * **Identified PI mode (iteration 4).** Once the estimator says k̂_e is identified
   (``stiffness_estimator.identified``) the switch holds PI for every |e_f|: the fuzzy
-  mode, model-free, only bridges the identification. Outside ε the PI mode is P only, with
-  J = 0, at ``fast_crossover_fraction`` · ω_free (0.7: an f_d step overshoots 3.7 %, not 8 %)
-  and never weaker than IC (1 + k_p >= 1). The k_d = 0 impedance integrates e_f already,
-  so that loop's equilibrium is e_f = 0; an integral running there wound up on a large
-  step and overshot f_d by 22 %, and one held at its value left e_f = -J / (1 + k_p)
-  outside ε for good. Inside ε ω_c starts at ω_free and decays as ω_free n0 / (n0 + n)
-  (n samples in band, n0 = ``identified_decay`` / (ω_free T)) down to the noise cap, so a
-  noisy steady state passes no more noise than IC while the transient is fast; the
-  integral zero is at ω_c / ``integral_ratio`` until the cap binds (:func:`identified_pi`).
-  A deviation from Eq. 21, which switches on |e_f| alone.
+  mode, model-free, only bridges the identification. The PI branch then runs with k_i = 0
+  and J = 0: the k_d = 0 impedance (Eq. 12) integrates e_f itself, so the loop
+  m s² + b s + (1 + k_p) k_e is type 1 in force and settles on e_f = 0 without an integral
+  (measured: an integral running outside ε wound up on a large step and overshot f_d by
+  22 %; one held there left e_f = -J / (1 + k_p) outside ε for good; one at ω_c / 5 inside
+  ε left 0.2 N tails under noise; with k_i = 0 the matrix and the random sweeps of
+  ``docs/robust_avic.md`` do as well or better). Outside ε ω_c = ``fast_crossover_fraction``
+  · ω_free (0.7: an f_d step overshoots 3.7 %, not 8 %), never weaker than IC (1 + k_p >=
+  1). Inside ε ω_c starts at ω_free and decays as ω_free n0 / (n0 + n) (n samples in band,
+  n0 = ``identified_decay`` / (ω_free T)) down to the noise cap, so a noisy steady state
+  passes no more noise than IC while the transient is fast (:func:`identified_pi`). A
+  deviation from Eq. 21, which switches on |e_f| alone, and from Eq. 20's integral.
 * **Integral across excursions.** The PI integral is kept as a force J = k_i ∫e_f
   (J(k+1) = J + T k_i(k) e_f(k)), so a change of the scheduled k_i does not bump u, and
   it is carried through fuzzy excursions (``PiParams.integral_on_entry = "carry"``).
@@ -454,10 +456,10 @@ def identified_pi(
     fast,
     settled,
 ):
-    """(b_PI, k_p, k_i) of the identified PI mode (module docstring): ω_c =
-    ``fast_crossover_fraction`` · ω_free where ``fast`` (|e_f| outside the band), else
-    max(noise cap, ω_free n0 / (n0 + ``settled``)); the gains at that ω_c as
-    :func:`pi_gains` (k_i = 0 where ``fast``). Floats or arrays."""
+    """(b_PI, k_p, k_i = 0) of the identified PI mode (module docstring): ω_c =
+    ``fast_crossover_fraction`` · ω_free where ``fast`` (|e_f| outside ε), else
+    max(noise cap, ω_free n0 / (n0 + ``settled``)); 1 + k_p = ω_c b_PI / k̂_e as
+    :func:`pi_gains`, never below 1 where ``fast``. Floats or arrays."""
     nominal = nominal_damping(
         rules, damping=damping, stiffness=stiffness, dead_time=dead_time, mass=mass
     )
@@ -481,6 +483,4 @@ def identified_pi(
     # Outside ε never weaker than IC's own feedback at b_PI (1 + k_p >= 1): on the stiffest
     # surfaces k̂_e / b_PI is above ω_free, and b_PI >= b_low keeps that loop damped.
     gain = where(fast, maximum(gain, 1.0), gain)
-    # ω_c / noise_integral_ratio only where the noise cap itself binds (as pi_gains).
-    ratio = where((w < free) & (w <= capped), rules.noise_integral_ratio, rules.integral_ratio)
-    return b_pi, gain - 1.0, where(fast, 0.0, gain * w / ratio)
+    return b_pi, gain - 1.0, 0.0 * gain

@@ -67,9 +67,9 @@ class PiDampingLaw(LeafSystem):
     and the state's integral is the force J = Σ T k_i(k) e_f(k) [N] (u = k_p e_f + J), so
     a change of the scheduled k_i does not bump u; "bumpless" then hands over
     (b_fuzzy - b_PI) ė_x. Once k̂_e is identified the gains are those of
-    ``gain_schedule.identified_pi`` (iteration 4): the noise-free crossover with the
-    integral held while |e_f| > ε, a crossover decaying to the noise cap inside the band;
-    a third state counts the samples in band (``gain_schedule.settled_samples``).
+    ``gain_schedule.identified_pi`` (iteration 4), P only with J = 0: 0.7 of the noise-free
+    crossover while |e_f| > ε, a crossover decaying to the noise cap inside the band; a
+    third state counts the samples in band (``gain_schedule.settled_samples``).
     """
 
     def __init__(
@@ -122,7 +122,7 @@ class PiDampingLaw(LeafSystem):
             gain_tickets = depends_on(
                 self, self._stiffness, self._noise, self._desired, self._error, self._identified
             )
-            # (b_PI, k_p, k_i, held, samples in band) of this tick.
+            # (b_PI, k_p, k_i, identified, samples in band) of this tick.
             self._gains = self.DeclareCacheEntry(
                 description="pi_gains",
                 value_producer=ValueProducer(
@@ -155,13 +155,13 @@ class PiDampingLaw(LeafSystem):
             desired_force=desired,
             noise_std=noise,
         )
-        fast = False
-        if self._identified.Eval(context).item() > 0.5:
+        identified = self._identified.Eval(context).item() > 0.5
+        if identified:
             fast = bool(abs(error) > eps)
             b_pi, kp, ki = identified_pi(s.rules, fast=fast, settled=settled, **args)
         else:
             b_pi, kp, ki = scheduled_pi(s.rules, **args)
-        value.set_value((float(b_pi), float(kp), float(ki), fast, settled))
+        value.set_value((float(b_pi), float(kp), float(ki), identified, settled))
 
     def _CalcIncrement(self, context: Context, output: BasicVector) -> None:
         output.SetAtIndex(0, self._gains.Eval(context)[0] - self._schedule.damping)
@@ -172,7 +172,7 @@ class PiDampingLaw(LeafSystem):
             return
         error = self._error.Eval(context).item()
         if self._schedule is not None and self._gains.Eval(context)[3]:
-            # The identified mode outside ε is P only, from J = 0 (gain_schedule doc).
+            # The identified mode is P only, J = 0 (gain_schedule doc).
             value.set_value((error, 0.0))
             return
         value.set_value((error, self._integral_now(context, error)))
@@ -218,7 +218,7 @@ class PiDampingLaw(LeafSystem):
         if self._schedule is None:
             new = clamp_integral(self._params, integral + error * self._period)
         else:
-            # Held while the velocity clamp saturates (J = 0 outside ε in the identified mode).
+            # Held while the velocity clamp saturates (J = 0 in the identified mode).
             saturated = velocity_saturated(
                 self._velocity.Eval(context).item(), error, self._impedance.max_velocity
             )
