@@ -108,14 +108,15 @@ def test_identified_pi_fast_is_p_only_below_the_noise_free_crossover() -> None:
 
 def test_identified_pi_in_band_decays_to_the_capped_gains() -> None:
     """k_i = 0 throughout (the k_d = 0 impedance integrates e_f). Without noise the in-band
-    k_p is the scheduled PI's exactly; under noise the crossover starts at ω_free, falls
-    monotonically with the samples in band, and ends on the noise-capped k_p."""
+    k_p is the scheduled PI's (floored at 0: never weaker than IC); under noise the
+    crossover starts at ω_free, falls monotonically with the samples in band, and ends on
+    the noise-capped k_p."""
     for k in (100.0, 5000.0):
         b, kp, ki = identified_pi(
             RULES, stiffness=k, noise_std=0.0, fast=False, settled=7.0, **GAIN_ARGS
         )
         reference = scheduled_pi(RULES, stiffness=k, noise_std=0.0, **GAIN_ARGS)
-        assert (b, kp) == reference[:2] and ki == 0.0
+        assert b == reference[0] and kp == max(reference[1], 0.0) and ki == 0.0
     capped = scheduled_pi(RULES, stiffness=2000.0, noise_std=0.2, **GAIN_ARGS)
     gains = [
         identified_pi(RULES, stiffness=2000.0, noise_std=0.2, fast=False, settled=n, **GAIN_ARGS)

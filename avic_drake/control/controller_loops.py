@@ -80,7 +80,7 @@ def scheduled_avic_loops(
     With the identified PI mode (``estimator.identified_tolerance`` > 0, iteration 4) each
     estimate case (not the start: k̂_e = k_max is never identified on a softer surface)
     adds "PI fast", the P-only loop that runs outside ε, and "PI decay", the P-only in-band
-    loops at ω_free / 2, / 4, / 8 and / 16 under noise (the noise cap is a floor).
+    loops at ω_free, / 2, / 4, / 8 and / 16 under noise (the noise cap is a floor).
     """
     imp = config.impedance
     sensor = sensor or SensorParams()
@@ -133,7 +133,7 @@ def scheduled_avic_loops(
 
 
 #: In-band crossovers of the identified PI mode the check covers, as ω_free / this.
-DECAY_DIVISORS = (2.0, 4.0, 8.0, 16.0)
+DECAY_DIVISORS = (1.0, 2.0, 4.0, 8.0, 16.0)
 
 
 def _identified_loops(config, period, k_hat, dead_time, pi_imp) -> list[ModeLoop]:

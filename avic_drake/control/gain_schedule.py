@@ -46,13 +46,14 @@ rule in the quantities it acts on; ``docs/robust_avic.md`` gives the measurement
   and J = 0: the k_d = 0 impedance (Eq. 12) integrates e_f itself, so the loop
   m s² + b s + (1 + k_p) k_e is type 1 in force and settles on e_f = 0 without an integral
   (measured: an integral running outside ε wound up on a large step and overshot f_d by
-  22 %; one held there left e_f = -J / (1 + k_p) outside ε for good; one at ω_c / 5 inside
-  ε left 0.2 N tails under noise; with k_i = 0 the matrix and the random sweeps of
-  ``docs/robust_avic.md`` do as well or better). Outside ε ω_c = ``fast_crossover_fraction``
-  · ω_free (0.7: an f_d step overshoots 3.7 %, not 8 %), never weaker than IC (1 + k_p >=
-  1). Inside ε ω_c starts at ω_free and decays as ω_free n0 / (n0 + n) (n samples in band,
-  n0 = ``identified_decay`` / (ω_free T)) down to the noise cap, so a noisy steady state
-  passes no more noise than IC while the transient is fast (:func:`identified_pi`). A
+  22 %; one held there left e_f = -J / (1 + k_p) outside ε for good; one inside ε, slowed
+  with the decaying crossover, left 0.1-0.2 N tails under noise for seconds; with k_i = 0
+  the matrix and the random sweeps of ``docs/robust_avic.md`` do as well or better).
+  Outside ε ω_c = ``fast_crossover_fraction`` · ω_free (0.7: an f_d step overshoots 3.7 %,
+  not 8 %). Inside ε ω_c starts at ω_free and decays as ω_free n0 / (n0 + n) (n samples in
+  band, n0 = ``identified_decay`` / (ω_free T)) down to the noise cap, so a noisy steady
+  state passes no more noise than IC while the transient is fast. In both, never weaker
+  than IC (1 + k_p >= 1: ke_1e5 1.10x -> 1.05x IC's IAE) (:func:`identified_pi`). A
   deviation from Eq. 21, which switches on |e_f| alone, and from Eq. 20's integral.
 * **Integral across excursions.** The PI integral is kept as a force J = k_i ∫e_f
   (J(k+1) = J + T k_i(k) e_f(k)), so a change of the scheduled k_i does not bump u, and
@@ -459,7 +460,7 @@ def identified_pi(
     """(b_PI, k_p, k_i = 0) of the identified PI mode (module docstring): ω_c =
     ``fast_crossover_fraction`` · ω_free where ``fast`` (|e_f| outside ε), else
     max(noise cap, ω_free n0 / (n0 + ``settled``)); 1 + k_p = ω_c b_PI / k̂_e as
-    :func:`pi_gains`, never below 1 where ``fast``. Floats or arrays."""
+    :func:`pi_gains`, never below 1. Floats or arrays."""
     nominal = nominal_damping(
         rules, damping=damping, stiffness=stiffness, dead_time=dead_time, mass=mass
     )
@@ -480,7 +481,8 @@ def identified_pi(
     decayed = minimum(free * n0 / (n0 + settled), free)
     w = where(fast, rules.fast_crossover_fraction * free, maximum(capped, decayed))
     gain = maximum(w * b_pi / stiffness, rules.min_gain_fraction)
-    # Outside ε never weaker than IC's own feedback at b_PI (1 + k_p >= 1): on the stiffest
-    # surfaces k̂_e / b_PI is above ω_free, and b_PI >= b_low keeps that loop damped.
-    gain = where(fast, maximum(gain, 1.0), gain)
+    # Never weaker than IC's own feedback at b_PI (1 + k_p >= 1): on the stiffest surfaces
+    # k̂_e / b_PI is above ω_free (1e5 N/m: 250 1/s against 200), and b_PI >= b_low keeps
+    # that loop damped and sampled-stable (nominal_damping).
+    gain = maximum(gain, 1.0)
     return b_pi, gain - 1.0, 0.0 * gain
