@@ -45,7 +45,7 @@ from avic_drake.systems.sensor import SensorParams
 F_D = 15.0
 #: The estimator of trimming_cell_heavy_cut's AVIC (iteration 3: no identified PI mode).
 CELL_ESTIMATOR = StiffnessEstimatorParams(
-    contact_force=0.05, max_decrease=0.2, identified_tolerance=0.0
+    contact_force=0.05, max_decrease=0.2, identified_tolerance=0.0, level_window=0.0
 )
 # The paper's threshold ε, which trimming_cell's AVIC runs with.
 PAPER_EPSILON = 0.8

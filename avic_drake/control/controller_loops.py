@@ -22,8 +22,6 @@ from avic_drake.control.fuzzy import DOMAIN, FuzzyDampingInference
 from avic_drake.control.gain_schedule import (
     crossover_limit,
     identified_pi,
-    nominal_damping,
-    pi_damping,
     scheduled_fuzzy_interval,
     scheduled_pi,
 )
@@ -147,15 +145,7 @@ def _identified_loops(config, period, k_hat, dead_time, pi_imp) -> list[ModeLoop
         period=period,
         desired_force=1.0,
     )
-    b_pi = pi_damping(
-        rules,
-        nominal=nominal_damping(
-            rules, damping=imp.damping, stiffness=k_hat, dead_time=dead_time, mass=imp.mass
-        ),
-        dead_time=dead_time,
-        mass=imp.mass,
-        damping=imp.damping,
-    )
+    b_pi = pi_imp.damping  # the scheduled b_PI at k̂_e (scheduled_avic_loops)
     n0 = rules.identified_decay / (
         crossover_limit(rules, mass=imp.mass, damping=b_pi, dead_time=dead_time) * period
     )

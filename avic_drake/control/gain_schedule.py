@@ -80,6 +80,7 @@ __all__ = [
     "scheduled_fuzzy_damping",
     "scheduled_fuzzy_interval",
     "scheduled_pi",
+    "scheduled_pi_damping",
     "switch_band",
     "identified_pi",
     "settled_samples",
@@ -407,6 +408,14 @@ def scheduled_fuzzy_interval(
     return clip(nominal + y_b / 3.0 * low), clip(nominal + y_b / 3.0 * high)
 
 
+def scheduled_pi_damping(rules: RobustDefaults, *, mass: float, damping, stiffness, dead_time):
+    """b_PI of the scheduled PI mode: :func:`pi_damping` of :func:`nominal_damping` at k̂_e."""
+    nominal = nominal_damping(
+        rules, damping=damping, stiffness=stiffness, dead_time=dead_time, mass=mass
+    )
+    return pi_damping(rules, nominal=nominal, dead_time=dead_time, mass=mass, damping=damping)
+
+
 def scheduled_pi(
     rules: RobustDefaults,
     *,
@@ -421,10 +430,9 @@ def scheduled_pi(
     """(b_PI, k_p, k_i) of the scheduled PI mode: b_PI = :func:`pi_damping` (b_n) and the
     gains of :func:`pi_gains` at that damping, with the user's b_d as the noise reference.
     Floats or (N,) arrays."""
-    nominal = nominal_damping(
-        rules, damping=damping, stiffness=stiffness, dead_time=dead_time, mass=mass
+    b_pi = scheduled_pi_damping(
+        rules, mass=mass, damping=damping, stiffness=stiffness, dead_time=dead_time
     )
-    b_pi = pi_damping(rules, nominal=nominal, dead_time=dead_time, mass=mass, damping=damping)
     kp, ki = pi_gains(
         rules,
         mass=mass,
@@ -461,10 +469,9 @@ def identified_pi(
     ``fast_crossover_fraction`` · ω_free where ``fast`` (|e_f| outside ε), else
     max(noise cap, ω_free n0 / (n0 + ``settled``)); 1 + k_p = ω_c b_PI / k̂_e as
     :func:`pi_gains`, never below 1. Floats or arrays."""
-    nominal = nominal_damping(
-        rules, damping=damping, stiffness=stiffness, dead_time=dead_time, mass=mass
+    b_pi = scheduled_pi_damping(
+        rules, mass=mass, damping=damping, stiffness=stiffness, dead_time=dead_time
     )
-    b_pi = pi_damping(rules, nominal=nominal, dead_time=dead_time, mass=mass, damping=damping)
     free = crossover_limit(rules, mass=mass, damping=b_pi, dead_time=dead_time)
     capped = crossover(
         rules,

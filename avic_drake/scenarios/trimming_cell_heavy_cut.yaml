@@ -46,10 +46,10 @@ controllers:
     impedance: {mass: 1.0, damping: 400.0, max_velocity: 0.05}
     force_filter_window: 20
     robust: {pi_damping_fraction: 1.0}
-    # The estimator as measured for the cell (README): iteration 4's identified PI mode is
-    # off (behind a 50 mm/s clamp its fast P loop only saturates), and the contact gate
-    # and decrease bound keep their iteration-3 values (0.05 N above the ripple's noise).
-    estimator: {contact_force: 0.05, max_decrease: 0.2, identified_tolerance: 0.0}
+    # The estimator as measured for the cell (README): iteration 4's identified PI mode and
+    # level fit are off (behind a 50 mm/s clamp the fast P loop only saturates), and the
+    # contact gate and decrease bound keep their iteration-3 values.
+    estimator: {contact_force: 0.05, max_decrease: 0.2, identified_tolerance: 0.0, level_window: 0.0}
   - !AdaptiveVariableImpedance
     name: AVIC_paper
     # The paper's absolute law, as in trimming_cell.
