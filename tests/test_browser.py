@@ -5,6 +5,7 @@ saying so, when it is absent. The flags keep it off the network and out of the u
 profile. WebGL runs on the software rasteriser (``--disable-gpu``).
 """
 
+import os
 import pathlib
 import shutil
 import subprocess
@@ -94,8 +95,9 @@ def test_trimming_cell_replay_renders(tmp_path):
     # mostly hidden behind the panel and the pad is a few pixels at this distance.
     assert colour_fraction(image, SUPPORT_ROBOT_ORANGE, tol=0.03) > 1e-2, "no support robot"
     assert colour_fraction(image, MILLING_ROBOT_BLUE, tol=0.03) > 1e-5, "no milling robot"
-    DOCS_SCREENSHOT.parent.mkdir(exist_ok=True)
-    shutil.copyfile(png, DOCS_SCREENSHOT)
+    # The README's screenshot is refreshed on request only: a test run leaves the tree clean.
+    if os.environ.get("AVIC_DRAKE_UPDATE_DOCS"):
+        shutil.copyfile(png, DOCS_SCREENSHOT)
 
 
 def test_the_checks_reject_a_page_without_a_scene(tmp_path):
