@@ -5,7 +5,8 @@ state (ė_x -> 0). Eq. 12 only ever uses the product Δb·ė_x, so this package
 computes that product, u = k_p e_f + k_i ∫e_f dτ, directly (Eqs. 22-23 do the
 same substitution). The integral is clamped (anti-windup) and advances only
 while the PI branch of Eq. 21 is active; the scheduled branch's integral force J is also
-held while the impedance law's velocity clamp saturates (:func:`velocity_saturated`).
+held while the impedance law's velocity clamp saturates (:func:`velocity_saturated`), and
+is 0 once the estimator has identified k̂_e (k_i = 0: ``gain_schedule.identified_pi``).
 """
 
 import dataclasses
