@@ -92,23 +92,22 @@ def scheduled_avic_loops(
         cases.append((high_range, " start", True))
     loops = []
     for k_hat, suffix, transient in cases:
-        b_pi, kp, ki = scheduled_pi(
-            config.robust,
+        gain_args = dict(
             mass=imp.mass,
             damping=imp.damping,
             stiffness=k_hat,
             dead_time=dead_time,
             period=period,
             desired_force=1.0,
-            noise_std=0.0,
         )
+        b_pi, kp, ki = scheduled_pi(config.robust, noise_std=0.0, **gain_args)
         pi = dataclasses.replace(config.pi, kp=float(kp), ki=float(ki))
         pi_imp = dataclasses.replace(imp, damping=float(b_pi), damping_floor=float(b_pi))
         loops.append(
             ModeLoop("PI" + suffix, pi_controller(pi_imp, pi, period), transient=transient)
         )
         if not transient and config.estimator.identified_tolerance > 0:
-            loops += _identified_loops(config, period, k_hat, dead_time, pi_imp)
+            loops += _identified_loops(config, gain_args, pi_imp)
         low, high = scheduled_fuzzy_interval(
             config.robust,
             low=rule_low,
@@ -134,27 +133,20 @@ def scheduled_avic_loops(
 DECAY_DIVISORS = (1.0, 2.0, 4.0, 8.0, 16.0)
 
 
-def _identified_loops(config, period, k_hat, dead_time, pi_imp) -> list[ModeLoop]:
-    """The identified PI mode's "PI fast" and "PI decay" loops at the estimate k̂_e."""
-    imp, rules = config.impedance, config.robust
-    args = dict(
-        mass=imp.mass,
-        damping=imp.damping,
-        stiffness=k_hat,
-        dead_time=dead_time,
-        period=period,
-        desired_force=1.0,
+def _identified_loops(config, gain_args: dict, pi_imp) -> list[ModeLoop]:
+    """The identified PI mode's "PI fast" and "PI decay" loops at the estimate k̂_e, from
+    the scheduled PI loop's ``gain_args`` and impedance ``pi_imp`` (damping b_PI)."""
+    rules, period = config.robust, gain_args["period"]
+    free = crossover_limit(
+        rules, mass=gain_args["mass"], damping=pi_imp.damping, dead_time=gain_args["dead_time"]
     )
-    b_pi = pi_imp.damping  # the scheduled b_PI at k̂_e (scheduled_avic_loops)
-    n0 = rules.identified_decay / (
-        crossover_limit(rules, mass=imp.mass, damping=b_pi, dead_time=dead_time) * period
-    )
+    n0 = rules.identified_decay / (free * period)
     cases = [("PI fast", True, 0.0, 0.0)] + [
         ("PI decay", False, n0 * (d - 1.0), 1e6) for d in DECAY_DIVISORS
     ]
     loops = []
     for name, fast, settled, noise in cases:
-        _, kp, ki = identified_pi(rules, fast=fast, settled=settled, noise_std=noise, **args)
+        _, kp, ki = identified_pi(rules, fast=fast, settled=settled, noise_std=noise, **gain_args)
         pi = dataclasses.replace(config.pi, kp=float(kp), ki=float(ki))
         loops.append(ModeLoop(name, pi_controller(pi_imp, pi, period)))
     return loops
