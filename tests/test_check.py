@@ -94,6 +94,8 @@ def test_every_controller_type_has_registered_loops():
             "PI",
             "PI fast",
             "PI decay",
+            "PI bounded fast",
+            "PI bounded decay",
             "fuzzy",
             "PI start",
             "fuzzy start",

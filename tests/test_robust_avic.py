@@ -117,7 +117,16 @@ def test_scheduled_pi_is_stable_where_the_paper_gains_are_not() -> None:
         for sensor in (SensorParams(), SensorParams(delay=0.005, lag_time_constant=0.003)):
             margins = check_controller(_robust(damping), sensor=sensor, stiffness_range=(50, 1e5))
             modes = {m.mode for m in margins}
-            assert modes == {"PI", "PI fast", "PI decay", "fuzzy", "PI start", "fuzzy start"}
+            assert modes == {
+                "PI",
+                "PI fast",
+                "PI decay",
+                "PI bounded fast",
+                "PI bounded decay",
+                "fuzzy",
+                "PI start",
+                "fuzzy start",
+            }
 
 
 def test_scheduled_start_case_is_stable_but_exempt_from_the_decay_floor() -> None:

@@ -24,6 +24,7 @@ from avic_drake.control.gain_schedule import (
     identified_pi,
     scheduled_fuzzy_interval,
     scheduled_pi,
+    scheduled_pi_damping,
 )
 from avic_drake.control.ripple_filter import prefiltered
 from avic_drake.control.sampled_loop import ModeLoop, impedance_controller, pi_controller
@@ -126,7 +127,41 @@ def scheduled_avic_loops(
                     transient=transient,
                 )
             )
+    ratio = bounded_ratio(config.estimator)
+    if config.estimator.identified_tolerance > 0 and ratio > 1 and stiffness < high_range:
+        loops += _bounded_loops(config, period, stiffness * ratio, dead_time)
     return _with_force_filter(config, loops)
+
+
+def bounded_ratio(estimator) -> float:
+    """k̂_e / k_e the bounded PI mode is designed around: its upper bound k̃ + L SE at the
+    largest relative SE it acts on, 1 + ``level_upper_bound`` · ``bounded_tolerance``
+    (1 when it is off)."""
+    if estimator.bounded_tolerance <= 0 or estimator.level_upper_bound <= 0:
+        return 1.0
+    return 1.0 + estimator.level_upper_bound * estimator.bounded_tolerance
+
+
+def _bounded_loops(config, period: float, k_hat: float, dead_time: float) -> list[ModeLoop]:
+    """The bounded PI mode's "PI bounded" loops (iteration 5): the identified PI mode's
+    fast and in-band loops with k̂_e the level fit's upper bound, :func:`bounded_ratio` times
+    the true k_e (clipped to the declared range)."""
+    imp = config.impedance
+    k_hat = min(k_hat, float(config.estimator.stiffness_range[1]))
+    gain_args = dict(
+        mass=imp.mass,
+        damping=imp.damping,
+        stiffness=k_hat,
+        dead_time=dead_time,
+        period=period,
+        desired_force=1.0,
+    )
+    b_pi = scheduled_pi_damping(
+        config.robust, mass=imp.mass, damping=imp.damping, stiffness=k_hat, dead_time=dead_time
+    )
+    pi_imp = dataclasses.replace(imp, damping=float(b_pi), damping_floor=float(b_pi))
+    loops = _identified_loops(config, gain_args, pi_imp)
+    return [dataclasses.replace(m, mode=m.mode.replace("PI", "PI bounded")) for m in loops]
 
 
 #: In-band crossovers of the identified PI mode the check covers, as ω_free / this.

@@ -18,6 +18,7 @@ from avic_drake.control.stiffness_estimator import (
     StiffnessEstimatorParams,
     StiffnessEstimatorState,
     identified,
+    level_bounded,
     noise_factor,
     step_columns,
     unpack_state,
@@ -87,10 +88,18 @@ def advance_packed(
 
 def packed_identified(params: StiffnessEstimatorParams, new, noise_std):
     """``stiffness_estimator.identified`` of a packed state from :func:`advance_packed`
-    (a list of floats, or an (N, packed_size) array) and its σ̂."""
+    (a list of floats, or an (N, packed_size) array) and its σ̂, or ``level_bounded``
+    (k̂_e is the level fit's upper bound, iteration 5): the flag the identified PI law
+    acts on."""
     batch = isinstance(new, np.ndarray) and new.ndim > 1
     column = (lambda i: new[..., i]) if batch else (lambda i: new[i])
-    return identified(params, column(0), column(1), column(3), noise_std)
+    level = [column(SCALAR_FIELDS.index(name)) for name in _BOUNDED_FIELDS]
+    bounded = level_bounded(params, *level[:4], column(3), noise_std)
+    return identified(params, column(0), column(1), column(3), noise_std) | bounded
+
+
+#: The level-fit fields :func:`level_bounded` reads, in its argument order.
+_BOUNDED_FIELDS = ("level_phase", "level_samples", "level_stiffness", "level_p00")
 
 
 def _fresh(params: StiffnessEstimatorParams, position: Real) -> list:

@@ -76,6 +76,13 @@ position, so a ±10 mm offset does not bias k̂_e. Three additions make it robus
   its result (P⁻¹ = 2 / P00, the same standard error) and it stops; a jump restarts it.
   Bias it does not remove: a surface that moves during the press (1 mm at 0.5 Hz moves
   about 0.3 mm in a 200 ms press), and a lag modelled as a pure delay (exact on a ramp).
+- **Bounded** (iteration 5, :func:`level_bounded`). While the level fit still runs, past
+  its warm-up, with a relative standard error sigma sqrt(P00) / k̃ of at most
+  ``bounded_tolerance``, k̂_e is set to its upper bound k̃ + ``level_upper_bound`` SE (it
+  may raise k̂_e) and the estimator reports it as identified
+  (``estimator_state.packed_identified``): the identified PI law schedules its gain on
+  k̂_e >= k_e w.h.p., so its crossover on the true surface is at most the designed one.
+  This ends the mass-limited fuzzy approach long before the 5 % identification.
 - **Stiffness jumps.** A one-sample force change larger than both ``jump_noise`` · √2 σ̂
   and ``jump_fraction`` · y_{k-1} that the commanded motion does not explain (|k̂ Δx| <
   half of it) is a step of the environment at a fixed penetration. With the surface
@@ -111,6 +118,7 @@ __all__ = [
     "estimator_step",
     "identified",
     "lag_correlation",
+    "level_bounded",
     "noise_factor",
     "step_columns",
     "unpack_state",
@@ -172,6 +180,11 @@ class StiffnessEstimatorParams:
     level_window: float = 300.0
     # While it runs, k̂_e <= k̃ + this · its standard error [-]; >= 0, 0 off.
     level_upper_bound: float = 3.0
+    # Bounded PI (iteration 5): while the level fit runs with a relative standard error of
+    # at most this [-], k̂_e is its upper bound k̃ + ``level_upper_bound`` SE and counts as
+    # identified, so the PI law acts on the bound (module doc, :func:`level_bounded`);
+    # >= 0, 0 off.
+    bounded_tolerance: float = 0.5
 
     def validate(self, prefix: str = "estimator") -> None:
         """Raise ControllerConfigError naming the first field that breaks its rule."""
@@ -206,6 +219,7 @@ class StiffnessEstimatorParams:
             "identified_warmup",
             "level_window",
             "level_upper_bound",
+            "bounded_tolerance",
         ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
@@ -492,6 +506,9 @@ def step_columns(params: StiffnessEstimatorParams, columns: list, y: Real, x: Re
     information = where(transfer, 2.0 / where(transfer, p00, 1.0), information)
     done = (phase > 0.5) & (level_ok | increment_ok | (samples >= params.level_window))
     phase = where(start, 1.0, where(done, 2.0, phase))
+    # Bounded PI: while the fit still runs its upper bound is k̂_e (it may raise k̂_e).
+    bounded = level_bounded(params, phase, samples, lk, p00, count, sigma)
+    k = where(bounded, clip(upper, low, high), k)
     return [
         k,
         information,
@@ -515,6 +532,31 @@ def step_columns(params: StiffnessEstimatorParams, columns: list, y: Real, x: Re
         *positions,
         *forces,
     ]
+
+
+def level_bounded(
+    params: StiffnessEstimatorParams,
+    phase: Real,
+    samples: Real,
+    stiffness: Real,
+    p00: Real,
+    noise_samples: Real,
+    noise_std: Real,
+) -> Real:
+    """True while the level fit runs (``phase`` 1) past its warm-up with a relative
+    standard error sigma sqrt(P00) / k̃ of at most ``bounded_tolerance``: k̂_e is then the
+    fit's upper bound and the PI law may act on it (module doc). Floats or (N,) arrays."""
+    tolerance = params.bounded_tolerance * stiffness
+    return (
+        (params.bounded_tolerance > 0)
+        & (params.level_upper_bound > 0)
+        & (phase > 0.5)
+        & (phase < 1.5)
+        & (samples >= params.identified_warmup)
+        & (noise_samples >= params.identified_warmup)
+        & (stiffness > 0)
+        & (noise_std * noise_std * p00 <= tolerance * tolerance)
+    )
 
 
 def identified(

@@ -61,7 +61,8 @@ class StiffnessNoiseEstimator(LeafSystem):
         )
         self.DeclareVectorOutputPort("stiffness_estimate", 1, self._CalcStiffness, tickets)
         self.DeclareVectorOutputPort("noise_std_estimate", 1, self._CalcNoise, tickets)
-        # 1 once k̂_e is identified (``stiffness_estimator.identified``), else 0.
+        # 1 once k̂_e is identified (``stiffness_estimator.identified``) or, while the level
+        # fit runs, is its upper bound (``level_bounded``, iteration 5), else 0.
         self.DeclareVectorOutputPort(
             "stiffness_identified",
             1,
