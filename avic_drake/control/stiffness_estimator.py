@@ -208,7 +208,9 @@ class StiffnessEstimatorParams:
         for name in ("prior_information", "max_decrease", "jump_noise", "jump_fraction"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
-                raise ControllerConfigError(f"{prefix}.{name} must be > 0, got {value}")
+                raise ControllerConfigError(
+                    f"{prefix}.{name} must be a finite number > 0, got {value}"
+                )
         for name in (
             "contact_force",
             "excitation",
@@ -223,7 +225,9 @@ class StiffnessEstimatorParams:
         ):
             value = getattr(self, name)
             if not (math.isfinite(value) and value >= 0):
-                raise ControllerConfigError(f"{prefix}.{name} must be >= 0, got {value}")
+                raise ControllerConfigError(
+                    f"{prefix}.{name} must be a finite number >= 0, got {value}"
+                )
         if not self.noise_window >= 1:
             raise ControllerConfigError(
                 f"{prefix}.noise_window must be >= 1 [samples], got {self.noise_window}"
