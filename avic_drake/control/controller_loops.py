@@ -93,14 +93,7 @@ def scheduled_avic_loops(
         cases.append((high_range, " start", True))
     loops = []
     for k_hat, suffix, transient in cases:
-        gain_args = dict(
-            mass=imp.mass,
-            damping=imp.damping,
-            stiffness=k_hat,
-            dead_time=dead_time,
-            period=period,
-            desired_force=1.0,
-        )
+        gain_args = _gain_args(imp, k_hat, dead_time, period)
         b_pi, kp, ki = scheduled_pi(config.robust, noise_std=0.0, **gain_args)
         pi = dataclasses.replace(config.pi, kp=float(kp), ki=float(ki))
         pi_imp = dataclasses.replace(imp, damping=float(b_pi), damping_floor=float(b_pi))
@@ -133,6 +126,18 @@ def scheduled_avic_loops(
     return _with_force_filter(config, loops)
 
 
+def _gain_args(imp, k_hat: float, dead_time: float, period: float) -> dict:
+    """The ``gain_schedule`` arguments of the loops at the estimate k̂_e (σ̂ = 0, f_d = 1)."""
+    return dict(
+        mass=imp.mass,
+        damping=imp.damping,
+        stiffness=k_hat,
+        dead_time=dead_time,
+        period=period,
+        desired_force=1.0,
+    )
+
+
 def bounded_ratio(estimator) -> float:
     """k̂_e / k_e the bounded PI mode is designed around: its upper bound k̃ + L SE at the
     largest relative SE it acts on, 1 + ``level_upper_bound`` · ``bounded_tolerance``
@@ -148,19 +153,11 @@ def _bounded_loops(config, period: float, k_hat: float, dead_time: float) -> lis
     the true k_e (clipped to the declared range)."""
     imp = config.impedance
     k_hat = min(k_hat, float(config.estimator.stiffness_range[1]))
-    gain_args = dict(
-        mass=imp.mass,
-        damping=imp.damping,
-        stiffness=k_hat,
-        dead_time=dead_time,
-        period=period,
-        desired_force=1.0,
-    )
     b_pi = scheduled_pi_damping(
         config.robust, mass=imp.mass, damping=imp.damping, stiffness=k_hat, dead_time=dead_time
     )
     pi_imp = dataclasses.replace(imp, damping=float(b_pi), damping_floor=float(b_pi))
-    loops = _identified_loops(config, gain_args, pi_imp)
+    loops = _identified_loops(config, _gain_args(imp, k_hat, dead_time, period), pi_imp)
     return [dataclasses.replace(m, mode=m.mode.replace("PI", "PI bounded")) for m in loops]
 
 
