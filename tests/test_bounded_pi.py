@@ -29,8 +29,10 @@ from avic_drake.control.sampled_stability import analyze_loop
 from avic_drake.control.stiffness_estimator import (
     SCALAR_FIELDS,
     StiffnessEstimatorParams,
+    bounded_relative_error,
     identified,
     level_bounded,
+    level_noise,
 )
 from avic_drake.plants.reduced import ReducedEnvironment
 from avic_drake.scenario import Scenario
@@ -43,23 +45,59 @@ PARAMS = StiffnessEstimatorParams()
 OFF = dict(bounded_tolerance=0.0)
 
 
-def test_level_bounded_needs_a_running_fit_past_warmup_and_a_loose_standard_error() -> None:
-    """level_bounded is the fit's phase 1, past identified_warmup samples and noise
-    samples, with sigma sqrt(P00) <= bounded_tolerance k̃; 0 turns it off; a bad value is
-    refused naming the field."""
-    # k̃ = 500, P00 = 0.01 -> SE = sigma * 0.1: with sigma 1, SE = 0.1 (relative 2e-4).
+def test_level_bounded_needs_a_running_fit_past_its_samples_and_a_loose_standard_error() -> None:
+    """level_bounded is the fit's phase 1, past level_min_samples and identified_warmup
+    noise samples, with s sqrt(P00) <= min(bounded_tolerance, 1/3) k̃ (1/3: k̃ three
+    standard errors above 0, a spring); 0 turns it off; a bad value is refused naming the
+    field."""
+    # k̃ = 500, P00 = 0.01 -> SE = s * 0.1: with s = 1, SE = 0.1 N/m (relative 2e-4).
     good = dict(phase=1.0, samples=10.0, stiffness=500.0, p00=0.01, noise_samples=10.0)
     assert level_bounded(PARAMS, noise_std=1.0, **good)
     assert not level_bounded(dataclasses.replace(PARAMS, **OFF), noise_std=1.0, **good)
     assert not level_bounded(PARAMS, noise_std=1.0, **{**good, "phase": 2.0})
     assert not level_bounded(PARAMS, noise_std=1.0, **{**good, "phase": 0.0})
-    assert not level_bounded(PARAMS, noise_std=1.0, **{**good, "samples": 2.0})
-    assert not level_bounded(PARAMS, noise_std=1.0, **{**good, "noise_samples": 2.0})
-    # Relative SE 0.5 is the edge: sigma sqrt(P00) = 250 N/m.
-    assert level_bounded(PARAMS, noise_std=2500.0, **good)
-    assert not level_bounded(PARAMS, noise_std=2600.0, **good)
+    assert not level_bounded(PARAMS, noise_std=1.0, **{**good, "samples": 4.0})
+    assert not level_bounded(PARAMS, noise_std=1.0, **{**good, "noise_samples": 0.0})
+    # The default tolerance 0.3 is the edge: s sqrt(P00) = 150 N/m.
+    assert bounded_relative_error(PARAMS) == pytest.approx(0.3)
+    assert level_bounded(PARAMS, noise_std=1490.0, **good)
+    assert not level_bounded(PARAMS, noise_std=1510.0, **good)
+    # A looser tolerance stops at 1/3: k̃ must stay three standard errors above 0.
+    loose = dataclasses.replace(PARAMS, bounded_tolerance=0.9)
+    assert bounded_relative_error(loose) == pytest.approx(1.0 / 3.0)
+    assert level_bounded(loose, noise_std=1660.0, **good)
+    assert not level_bounded(loose, noise_std=1680.0, **good)
     with pytest.raises(ControllerConfigError, match="estimator.bounded_tolerance"):
         dataclasses.replace(PARAMS, bounded_tolerance=-0.1).validate()
+
+
+def test_level_noise_is_the_residual_deviation_never_below_sigma_hat() -> None:
+    """level_noise = max(σ̂, sqrt(RSS / (n - 2))), and σ̂ alone up to 2 samples."""
+    assert level_noise(0.1, 9.0, 11.0) == pytest.approx(1.0)
+    assert level_noise(2.0, 9.0, 11.0) == pytest.approx(2.0)
+    assert level_noise(0.1, 9.0, 2.0) == pytest.approx(0.1)
+
+
+def test_a_free_space_approach_under_noise_keeps_the_conservative_start() -> None:
+    """200 one-second approaches through free space (the measured force is 0.3 N of
+    noise alone, the command advancing 10 µm per sample): the level fit may start on
+    noise, but its bound and the bounded mode need k̃ three of its own standard errors
+    above 0, so k̂_e stays above 1000 N/m in at least 97 % of them (measured 195/200;
+    before this rule, with σ̂ censored near zero force, 53/200), and the identified flag
+    (which the PI law acts on) is up with k̂_e below 1000 N/m in at most 2 % (measured
+    1/200; up at a stiffer k̂_e it only slows the approach)."""
+    runs, samples = 200, 1000
+    rng = np.random.default_rng(0)
+    vector = initial_packed(PARAMS, (runs,))
+    forces = 0.3 * rng.standard_normal((samples, runs))
+    lowest = np.full(runs, np.inf)
+    soft_flag = np.zeros(runs, bool)
+    for i in range(samples):
+        vector, k_hat, sigma = advance_packed(PARAMS, vector, forces[i], np.full(runs, 1e-5 * i))
+        lowest = np.minimum(lowest, k_hat)
+        soft_flag |= np.asarray(packed_identified(PARAMS, vector, sigma), bool) & (k_hat < 1e3)
+    assert np.mean(lowest >= 1000.0) >= 0.97
+    assert np.mean(soft_flag) <= 0.02
 
 
 def _noisy_press(params, stiffness: float, noise: float, seed: int, speed: float = 0.02):
@@ -86,18 +124,24 @@ def test_the_bound_stays_above_k_e_and_comes_before_a_slow_identification(
     stiffness, noise, leads
 ) -> None:
     """Over 40 noise seeds of a 20 mm/s press: while the bounded flag is up, k̂_e (the
-    bound) is at or above k_e in at least 98 % of the samples (3 SE with an estimated σ̂ on a
-    short fit: measured 98.96 % to 100 %) and never below 0.7 k_e (measured 0.77): at
+    bound) is at or above k_e in at least 98 % of the samples (3 SE on a short fit: measured
+    99.77 % to 99.98 %) and never below 0.7 k_e (measured 0.95): at
     0.7 k_e the fast crossover 0.7 ω_free is ω_free on the true k_e, and the check covers
     k̂_e = k_e / 2.
-    Where the force rises slowly against the noise (``leads``) the flag comes before the
-    5 % identification in every seed, by a median of at least 10 samples; where it rises
-    fast the gated increments may identify first and the fit is not needed."""
+    Where the force rises slowly against the noise (``leads``) the flag comes before an
+    identification within 20 % of k_e in every seed, by a median of at least 10 samples;
+    where it rises fast the gated increments may identify first and the fit is not
+    needed."""
     bounded_k, lead = [], []
     for seed in range(40):
         samples = _noisy_press(PARAMS, stiffness, noise, seed)
         first_bounded = next((i for i, s in enumerate(samples) if s[1]), None)
-        first_identified = next((i for i, s in enumerate(samples) if s[2]), 10**9)
+        # The first identification near k_e (one on a k̂_e still far above k_e, from the
+        # conservative start, only holds the PI law at IC's speed).
+        first_identified = next(
+            (i for i, s in enumerate(samples) if s[2] and abs(s[0] / stiffness - 1.0) <= 0.2),
+            10**9,
+        )
         assert first_bounded is not None or first_identified < 10**9, f"seed {seed}"
         if leads:
             assert first_bounded is not None and first_bounded < first_identified
@@ -181,10 +225,10 @@ def test_diagram_equals_the_batch_engine_in_the_bounded_mode() -> None:
 @pytest.mark.parametrize("stiffness", [50.0, 500.0, 5000.0, 5e4])
 def test_the_check_covers_the_bounded_loops_and_they_hold(stiffness) -> None:
     """``avic-drake check`` gains "PI bounded fast" and "PI bounded decay" at k̂_e =
-    bounded_ratio (2.5) k_e; they are stable with the decay floor; with the mode off they
+    bounded_ratio (1.9) k_e; they are stable with the decay floor; with the mode off they
     are not listed."""
     config = _avic()
-    assert bounded_ratio(config.estimator) == pytest.approx(2.5)
+    assert bounded_ratio(config.estimator) == pytest.approx(1.9)
     loops = scheduled_avic_loops(config, T, stiffness=stiffness)
     bounded = [m for m in loops if m.mode.startswith("PI bounded")]
     assert {m.mode for m in bounded} == {"PI bounded fast", "PI bounded decay"}

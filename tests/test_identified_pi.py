@@ -71,10 +71,14 @@ def test_identified_needs_information_warmup_and_a_small_standard_error() -> Non
     # Warm-up not reached.
     assert not identified(params, 500.0, 1e-6, params.identified_warmup - 1, 0.0)
     assert identified(params, 500.0, 1e-6, params.identified_warmup, 0.0)
-    # Standard error sqrt(2 σ² / P⁻¹) / k̂ against the 5 % tolerance: 0.1 N on 500 N/m
-    # needs P⁻¹ >= 2 (0.1)² / (0.05 500)² = 3.2e-5 m².
-    assert not identified(params, 500.0, 3.1e-5, 100.0, 0.1)
-    assert identified(params, 500.0, 3.3e-5, 100.0, 0.1)
+    # Standard error sqrt(2 σ_n² / P⁻¹) / k̂ against the 5 % tolerance, σ_n the confidence
+    # bound σ̂ (1 + 1.5 / sqrt(n) + 8 / n²): 0.1 N from n = 100 samples is 0.11508 N, so
+    # 500 N/m needs P⁻¹ >= 2 (0.11508)² / (0.05 500)² = 4.238e-5 m²; from n = 1 sample the
+    # bound is 1.05 N and needs 3.53e-3 m².
+    assert not identified(params, 500.0, 4.22e-5, 100.0, 0.1)
+    assert identified(params, 500.0, 4.26e-5, 100.0, 0.1)
+    assert not identified(params, 500.0, 3.5e-3, 1.0, 0.1)
+    assert identified(params, 500.0, 3.6e-3, 1.0, 0.1)
     off = dataclasses.replace(params, identified_tolerance=0.0)
     assert not identified(off, 500.0, 1.0, 100.0, 0.0)
 

@@ -28,6 +28,7 @@ from avic_drake.control.gain_schedule import (
 )
 from avic_drake.control.ripple_filter import prefiltered
 from avic_drake.control.sampled_loop import ModeLoop, impedance_controller, pi_controller
+from avic_drake.control.stiffness_estimator import bounded_relative_error
 from avic_drake.systems.sensor import SensorParams
 
 __all__ = [
@@ -140,11 +141,11 @@ def _gain_args(imp, k_hat: float, dead_time: float, period: float) -> dict:
 
 def bounded_ratio(estimator) -> float:
     """k̂_e / k_e the bounded PI mode is designed around: its upper bound k̃ + L SE at the
-    largest relative SE it acts on, 1 + ``level_upper_bound`` · ``bounded_tolerance``
-    (1 when it is off)."""
+    largest relative SE it acts on, 1 + ``level_upper_bound`` ·
+    ``stiffness_estimator.bounded_relative_error`` (1.9 by default; 1 when it is off)."""
     if estimator.bounded_tolerance <= 0 or estimator.level_upper_bound <= 0:
         return 1.0
-    return 1.0 + estimator.level_upper_bound * estimator.bounded_tolerance
+    return 1.0 + estimator.level_upper_bound * bounded_relative_error(estimator)
 
 
 def _bounded_loops(config, period: float, k_hat: float, dead_time: float) -> list[ModeLoop]:

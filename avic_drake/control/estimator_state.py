@@ -19,6 +19,7 @@ from avic_drake.control.stiffness_estimator import (
     StiffnessEstimatorState,
     identified,
     level_bounded,
+    level_noise,
     noise_factor,
     step_columns,
     unpack_state,
@@ -93,13 +94,16 @@ def packed_identified(params: StiffnessEstimatorParams, new, noise_std):
     acts on."""
     batch = isinstance(new, np.ndarray) and new.ndim > 1
     column = (lambda i: new[..., i]) if batch else (lambda i: new[i])
-    level = [column(SCALAR_FIELDS.index(name)) for name in _BOUNDED_FIELDS]
-    bounded = level_bounded(params, *level[:4], column(3), noise_std)
+    phase, samples, stiffness, p00, rss = (
+        column(SCALAR_FIELDS.index(name)) for name in _BOUNDED_FIELDS
+    )
+    fit_sigma = level_noise(noise_std, rss, samples)
+    bounded = level_bounded(params, phase, samples, stiffness, p00, column(3), fit_sigma)
     return identified(params, column(0), column(1), column(3), noise_std) | bounded
 
 
 #: The level-fit fields :func:`level_bounded` reads, in its argument order.
-_BOUNDED_FIELDS = ("level_phase", "level_samples", "level_stiffness", "level_p00")
+_BOUNDED_FIELDS = ("level_phase", "level_samples", "level_stiffness", "level_p00", "level_rss")
 
 
 def _fresh(params: StiffnessEstimatorParams, position: Real) -> list:

@@ -58,28 +58,42 @@ position, so a ±10 mm offset does not bias k̂_e. Three additions make it robus
   mode to act on large errors too (iteration 4, ``docs/robust_avic.md``): more information
   than the prior (an excited update since the start or the last jump), σ̂ warmed up
   (``identified_warmup`` samples in contact), and a relative standard error of the
-  increment RLS, sqrt(2 σ̂² / P⁻¹) / k̂_e (each increment carries the noise of two
-  samples), of at most ``identified_tolerance``. An ideal sensor identifies k_e within
+  increment RLS, sqrt(2 σ̂_n² / P⁻¹) / k̂_e (each increment carries the noise of two
+  samples), of at most ``identified_tolerance``. σ̂_n = σ̂ (1 + 1.5 / sqrt(n) + 8 / n²) is
+  an upper confidence bound on the noise from its n samples (about the 95 % χ² bound:
+  10.5x at n = 1, 2x at 5, 1.1x at 200; iteration 5), so a warm-up of 1 sample does not
+  identify on a σ̂ of a few samples. An ideal sensor identifies k_e within
   the first samples of motion.
 - **Level least squares for the first identification** (iteration 4). Under noise the
   gated increments are too few: 0.3 N on 500 N/m gives about 4 updates in a press to 5 N,
-  against about 44 for a 5 % standard error. So from the first sample clearly in contact
-  (the mean of the last three forces 5 σ̂ / √3 above ``contact_force``, σ̂ warmed up)
-  an ordinary least squares on levels,
+  against about 44 for a 5 % standard error. So from the first sample that looks like
+  contact (the mean of the last three forces 3 σ̂ / √3 above ``contact_force``) an
+  ordinary least squares on levels,
   f = k̃ (x - x_0) + c̃ over every sample pressed at least as deep as x_0 (a force gate
   would censor the noise and bias k̃ low), runs for ``level_window`` samples. Its standard
-  error is σ̂ sqrt(P00) with P = (Σ φ φᵀ)⁻¹; unbiased for white noise, because the command
-  x_c(k - n) depends only on earlier samples. While it runs, k̂_e <= k̃ +
-  ``level_upper_bound`` standard errors (it only lowers the conservative start). Once its
+  error is s sqrt(P00) with P = (Σ φ φᵀ)⁻¹ and s = max(σ̂, the fit's own residual
+  standard deviation) (:func:`level_noise`): σ̂ counts only samples whose three forces are
+  above the gate, which censors the noise near zero force (0.11 N measured for 0.3 N of
+  free-space noise), so a start on noise alone is common (iteration 5 measured 150 of 200
+  one-second free-space approaches at 0.3 N) and must be harmless. The residuals are not
+  censored. The fit is unbiased for white noise, because the command x_c(k - n) depends
+  only on earlier samples. Once past ``level_min_samples`` and only while k̃ is
+  ``LEVEL_CONTACT_SIGMAS`` (3) standard errors above 0 (the data show a spring, not
+  free-space noise) k̂_e <= k̃ + ``level_upper_bound`` standard errors (it only lowers the
+  conservative start; without that condition a noise start dragged k̂_e to k_min in 147
+  of the 200 approaches, with it 5 of 200 go below 1000 N/m). Once its
   standard error is below half of ``identified_tolerance`` (the margin keeps the result
   identified through the increment RLS's forgetting), k̂_e and the information are set to
-  its result (P⁻¹ = 2 / P00, the same standard error) and it stops; a jump restarts it.
+  its result (P⁻¹ = 2 σ̂² / (s² P00): the increment form then carries the fit's standard
+  error) unless the increments are already more precise, and it stops; an identification
+  by the increments alone does not stop it (iteration 5). A jump restarts it.
   Bias it does not remove: a surface that moves during the press (1 mm at 0.5 Hz moves
   about 0.3 mm in a 200 ms press), and a lag modelled as a pure delay (exact on a ramp).
 - **Bounded** (iteration 5, :func:`level_bounded`). While the level fit still runs, past
-  its warm-up, with a relative standard error sigma sqrt(P00) / k̃ of at most
-  ``bounded_tolerance``, k̂_e is set to its upper bound k̃ + ``level_upper_bound`` SE (it
-  may raise k̂_e) and the estimator reports it as identified
+  ``level_min_samples``, with a relative standard error s sqrt(P00) / k̃ of at most
+  ``bounded_tolerance`` and 1 / ``LEVEL_CONTACT_SIGMAS``, k̂_e is set to its upper bound
+  k̃ + ``level_upper_bound`` SE (it may raise k̂_e) and the estimator reports it as
+  identified
   (``estimator_state.packed_identified``): the identified PI law schedules its gain on
   k̂_e >= k_e w.h.p., so its crossover on the true surface is at most the designed one.
   This ends the mass-limited fuzzy approach long before the 5 % identification.
@@ -115,10 +129,12 @@ __all__ = [
     "SCALAR_FIELDS",
     "StiffnessEstimatorParams",
     "StiffnessEstimatorState",
+    "bounded_relative_error",
     "estimator_step",
     "identified",
     "lag_correlation",
     "level_bounded",
+    "level_noise",
     "noise_factor",
     "step_columns",
     "unpack_state",
@@ -172,19 +188,22 @@ class StiffnessEstimatorParams:
     # k̂_e counts as identified once its relative standard error sqrt(2 σ̂² / P⁻¹) / k̂_e is
     # at most this [-]; >= 0, 0 never (module doc, :func:`identified`).
     identified_tolerance: float = 0.05
-    # ... and only after this many noise samples in contact (σ̂ warmed up) [samples]; >= 0.
-    identified_warmup: float = 5.0
+    # ... and only after this many noise samples in contact [samples]; >= 0 (5 until
+    # iteration 5; the level fit has its own ``level_min_samples`` and noise estimate).
+    identified_warmup: float = 1.0
     # Level least squares on f = k (x - x_0) + c for the first identification: it runs this
     # many contact samples from the first contact (and from each jump) [samples]; >= 0, 0
     # off (module doc).
     level_window: float = 300.0
     # While it runs, k̂_e <= k̃ + this · its standard error [-]; >= 0, 0 off.
     level_upper_bound: float = 3.0
+    # The fit's result (and its bound) is used only after this many samples [samples]; >= 0.
+    level_min_samples: float = 5.0
     # Bounded PI (iteration 5): while the level fit runs with a relative standard error of
-    # at most this [-], k̂_e is its upper bound k̃ + ``level_upper_bound`` SE and counts as
-    # identified, so the PI law acts on the bound (module doc, :func:`level_bounded`);
-    # >= 0, 0 off.
-    bounded_tolerance: float = 0.5
+    # at most this [-] (and 1 / LEVEL_CONTACT_SIGMAS = 1/3), k̂_e is its upper bound k̃ +
+    # ``level_upper_bound`` SE and counts as identified, so the PI law acts on the bound
+    # (module doc, :func:`level_bounded`); >= 0, 0 off.
+    bounded_tolerance: float = 0.3
 
     def validate(self, prefix: str = "estimator") -> None:
         """Raise ControllerConfigError naming the first field that breaks its rule."""
@@ -221,6 +240,7 @@ class StiffnessEstimatorParams:
             "identified_warmup",
             "level_window",
             "level_upper_bound",
+            "level_min_samples",
             "bounded_tolerance",
         ):
             value = getattr(self, name)
@@ -248,13 +268,16 @@ LEVEL_FIELDS = (
     "level_p00",
     "level_p01",
     "level_p11",
+    "level_rss",
 )
 #: Its prior covariance (P00 [1/m²], P11 [-]): weak against any contact data.
 LEVEL_PRIOR = (1e12, 1e6)
 #: The level estimate is handed over at this fraction of ``identified_tolerance``.
 LEVEL_MARGIN = 0.5
+#: The fit's bound acts only where k̃ is this many standard errors above 0 (a spring).
+LEVEL_CONTACT_SIGMAS = 3.0
 #: Its start: the mean of the last three forces this many σ̂ / √3 above the contact gate.
-LEVEL_START_SIGMAS = 5.0
+LEVEL_START_SIGMAS = 3.0
 
 
 @dataclasses.dataclass
@@ -294,6 +317,8 @@ class StiffnessEstimatorState:
     level_p00: np.ndarray
     level_p01: np.ndarray
     level_p11: np.ndarray
+    # The fit's residual sum of squares [N²]: its own noise estimate (:func:`level_noise`).
+    level_rss: np.ndarray
 
     @classmethod
     def initial(
@@ -376,6 +401,7 @@ def step_columns(params: StiffnessEstimatorParams, columns: list, y: Real, x: Re
         level_p00,
         level_p01,
         level_p11,
+        level_rss,
         _primed,
     ) = columns[: PRIMED + 1]
     start = PRIMED + 1
@@ -451,10 +477,10 @@ def step_columns(params: StiffnessEstimatorParams, columns: list, y: Real, x: Re
     # Level least squares for the first identification (module doc): f = k̃ φ0 + c̃ with
     # φ = (x - x_0, 1), from the first contact sample (the anchor), for level_window samples.
     phase = where(jump, 0.0, level_phase)
-    # It starts once the force is clearly in contact (the mean of the last three samples
-    # 5 σ̂ / √3 above the gate, σ̂ warmed up: ~3e-7 per sample from noise alone in free
-    # space) and then takes every sample pressed at least as deep as the start, whatever its
-    # measured force: a force gate would censor the noise and bias k̃ low.
+    # It starts once the force looks like contact (the mean of the last three samples
+    # 3 σ̂ / √3 above the gate; a start on noise is harmless, module doc) and then takes
+    # every sample pressed at least as deep as the start, whatever its measured force: a
+    # force gate would censor the noise and bias k̃ low.
     recent = (forces[0] + forces[1] + forces[2]) / 3.0
     start = (
         (phase < 0.5)
@@ -477,6 +503,8 @@ def step_columns(params: StiffnessEstimatorParams, columns: list, y: Real, x: Re
     g0 = pp0 / den
     g1 = pp1 / den
     residual = y - (lk * phi + lc)
+    rss = where(start, 0.0, level_rss)
+    rss = where(running, rss + residual * residual / den, rss)
     lk = where(running, lk + g0 * residual, lk)
     lc = where(running, lc + g1 * residual, lc)
     p00, p01, p11 = (
@@ -485,33 +513,58 @@ def step_columns(params: StiffnessEstimatorParams, columns: list, y: Real, x: Re
         where(running, p11 - g1 * pp1, p11),
     )
     samples = where(running, samples + 1.0, samples)
+    # The fit's standard errors use its own residual noise (never below σ̂): σ̂ counts only
+    # samples whose three forces are above the contact gate, which censors the noise near
+    # zero force (measured: 0.11 N for 0.3 N of free-space noise).
+    fit_sigma = level_noise(sigma, rss, samples)
     # Half the tolerance: the increment RLS's forgetting and σ̂'s fluctuation then keep the
     # transferred estimate identified (at the tolerance itself it was lost within samples).
     tolerance = LEVEL_MARGIN * params.identified_tolerance * lk
     level_ok = (
         running
         & (params.identified_tolerance > 0)
-        & (samples >= params.identified_warmup)
+        & (samples >= params.level_min_samples)
         & (count >= params.identified_warmup)
         & (lk > 0)
-        & (sigma * sigma * p00 <= tolerance * tolerance)
+        & (fit_sigma * fit_sigma * p00 <= tolerance * tolerance)
     )
     # While it runs, k̃ + level_upper_bound standard errors bounds k̂_e from above (it only
     # lowers it): the conservative start then ends as soon as the press has information.
+    # ... and only once the fit shows a spring: k̃ at least LEVEL_CONTACT_SIGMAS standard
+    # errors above 0. On free-space noise k̃ is 0 +- SE, and k̃ + 3 SE would be a bound on
+    # the stiffness *seen*, not on the surface ahead (measured: a noise start dragged k̂_e
+    # to k_min in 147 of 200 one-second approaches at 0.3 N).
+    significant = fit_sigma * fit_sigma * p00 * LEVEL_CONTACT_SIGMAS**2 <= lk * lk
     bound_ok = (
-        running & (params.level_upper_bound > 0) & (samples >= params.identified_warmup) & (lk > 0)
+        running
+        & (params.level_upper_bound > 0)
+        & (samples >= params.level_min_samples)
+        & (lk > 0)
+        & significant
     )
-    upper = lk + params.level_upper_bound * sigma * sqrt(maximum(p00, 0.0))
+    upper = lk + params.level_upper_bound * fit_sigma * sqrt(maximum(p00, 0.0))
     k = clip(where(bound_ok, minimum(k, upper), k), low, high)
     increment_ok = identified(params, k, information, count, sigma)
-    transfer = level_ok & logical_not(increment_ok)
-    # cov(k̃) = σ² P00 and the increment form's 2 σ² / P⁻¹: the same standard error.
+    # The fit hands over whenever its variance s² P00 is below the increments' 2 σ̂² / P⁻¹
+    # (an early increment identification on a few-sample σ̂ must not end the fit); the
+    # information is set so that the increment form carries the fit's standard error.
+    fit_variance = fit_sigma * fit_sigma * p00
+    transfer = level_ok & (
+        logical_not(increment_ok) | (fit_variance * information < 2.0 * sigma * sigma)
+    )
     k = where(transfer, clip(lk, low, high), k)
-    information = where(transfer, 2.0 / where(transfer, p00, 1.0), information)
-    done = (phase > 0.5) & (level_ok | increment_ok | (samples >= params.level_window))
+    # (At least twice the prior, so that the hand-over counts as information even where
+    # σ̂ is 0; with no scatter at all, 2 / P00 as before.)
+    handed = maximum(
+        2.0 * sigma * sigma / where(transfer & (fit_variance > 0), fit_variance, 1.0),
+        4.0 * params.prior_information,
+    )
+    handed = where(fit_variance > 0, handed, 2.0 / maximum(p00, 1e-300))
+    information = where(transfer, handed, information)
+    done = (phase > 0.5) & (level_ok | (samples >= params.level_window))
     phase = where(start, 1.0, where(done, 2.0, phase))
     # Bounded PI: while the fit still runs its upper bound is k̂_e (it may raise k̂_e).
-    bounded = level_bounded(params, phase, samples, lk, p00, count, sigma)
+    bounded = level_bounded(params, phase, samples, lk, p00, count, fit_sigma)
     k = where(bounded, clip(upper, low, high), k)
     return [
         k,
@@ -532,10 +585,24 @@ def step_columns(params: StiffnessEstimatorParams, columns: list, y: Real, x: Re
         p00,
         p01,
         p11,
+        rss,
         1.0,
         *positions,
         *forces,
     ]
+
+
+def level_noise(noise_std: Real, rss: Real, samples: Real) -> Real:
+    """The level fit's noise: max(σ̂, sqrt(RSS / (n - 2))), the residual standard deviation
+    of its n samples once it has more than 2 (floats or arrays)."""
+    dof = maximum(samples - 2.0, 1.0)
+    return maximum(noise_std, where(samples > 2.5, sqrt(maximum(rss, 0.0) / dof), 0.0))
+
+
+def bounded_relative_error(params: StiffnessEstimatorParams) -> float:
+    """The largest relative standard error the bounded mode acts on: ``bounded_tolerance``,
+    never above 1 / ``LEVEL_CONTACT_SIGMAS`` (k̃ must show a spring, module doc)."""
+    return min(float(params.bounded_tolerance), 1.0 / LEVEL_CONTACT_SIGMAS)
 
 
 def level_bounded(
@@ -547,16 +614,17 @@ def level_bounded(
     noise_samples: Real,
     noise_std: Real,
 ) -> Real:
-    """True while the level fit runs (``phase`` 1) past its warm-up with a relative
-    standard error sigma sqrt(P00) / k̃ of at most ``bounded_tolerance``: k̂_e is then the
-    fit's upper bound and the PI law may act on it (module doc). Floats or (N,) arrays."""
-    tolerance = params.bounded_tolerance * stiffness
+    """True while the level fit runs (``phase`` 1) past ``level_min_samples`` with a
+    relative standard error s sqrt(P00) / k̃ of at most :func:`bounded_relative_error`
+    (``noise_std`` is the fit's s, :func:`level_noise`): k̂_e is then the fit's upper
+    bound and the PI law may act on it (module doc). Floats or (N,) arrays."""
+    tolerance = bounded_relative_error(params) * stiffness
     return (
         (params.bounded_tolerance > 0)
         & (params.level_upper_bound > 0)
         & (phase > 0.5)
         & (phase < 1.5)
-        & (samples >= params.identified_warmup)
+        & (samples >= params.level_min_samples)
         & (noise_samples >= params.identified_warmup)
         & (stiffness > 0)
         & (noise_std * noise_std * p00 <= tolerance * tolerance)
@@ -571,16 +639,20 @@ def identified(
     noise_std: Real,
 ) -> Real:
     """True where k̂_e counts as identified (module doc): P⁻¹ > 2 P⁻¹(0), at least
-    ``identified_warmup`` noise samples, and sqrt(2 σ̂² / P⁻¹) <= ``identified_tolerance`` k̂_e.
+    ``identified_warmup`` noise samples, and sqrt(2 σ̂_n² / P⁻¹) <= ``identified_tolerance``
+    k̂_e, σ̂_n the upper confidence bound on σ̂ from its ``noise_samples``.
 
     Floats (one run) or (N,) arrays; never true with ``identified_tolerance`` = 0.
     """
     tolerance = params.identified_tolerance * stiffness
+    # σ̂ from n samples, raised to an upper confidence bound (χ² with n dof, ~95 %).
+    n = maximum(noise_samples, 1.0)
+    bound = noise_std * (1.0 + 1.5 / sqrt(n) + 8.0 / (n * n))
     return (
         (params.identified_tolerance > 0)
         & (information > 2.0 * params.prior_information)
         & (noise_samples >= params.identified_warmup)
-        & (2.0 * noise_std * noise_std <= tolerance * tolerance * information)
+        & (2.0 * bound * bound <= tolerance * tolerance * information)
     )
 
 
