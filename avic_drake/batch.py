@@ -53,6 +53,7 @@ from avic_drake.control.gain_schedule import (
     scheduled_pi,
     settled_samples,
     switch_band,
+    switch_thresholds,
 )
 from avic_drake.control.impedance import ImpedanceParams, effective_damping, impedance_step
 from avic_drake.control.pi import (
@@ -284,8 +285,9 @@ def simulate_batch(
                     settled, force_error=error, threshold=eps, hysteresis=h
                 )
                 fast = identified & (np.abs(error) > eps)
-                band = np.where(scheduled, eps, threshold)
-                band_h = np.where(scheduled, h, hysteresis)
+                entry, exit_h = switch_thresholds(eps, h)
+                band = np.where(scheduled, entry, threshold)
+                band_h = np.where(scheduled, exit_h, hysteresis)
                 schedule_args = dict(
                     mass=impedance.mass,
                     damping=impedance.damping,

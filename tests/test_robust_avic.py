@@ -176,13 +176,13 @@ def test_scheduled_config_fields_are_validated() -> None:
         dataclasses.replace(_robust(400.0), switch=SwitchParams(min_dwell=-1)).validate()
 
 
-@pytest.mark.parametrize("seed", [1, 2, 3])
-def test_noise_capped_pi_leaves_no_tail_above_ic(seed: int) -> None:
+def test_noise_capped_pi_leaves_no_tail_above_ic() -> None:
     """b_d 400, σ 0.3 N, k̂_e not identified: the noise caps the PI crossover near IC's own
     k_e / b_d. With the integral zero at ω_c / 5 (before) the loop left a slow overshooting
-    tail, true-force ss error 2x IC's at 4 s; with ω_c / 20 (the default) it is within
-    0.2 % f_d of IC's."""
-    ic = _late_error(0.3, 0.0, seed, ConstantImpedance())
+    tail, true-force ss error up to 2x IC's at 4 s; with ω_c / 20 (the default) it is within
+    0.2 % f_d of IC's on every seed. (Since iteration 6's entry band ε - h, ω_c / 5 misses
+    the bar on 2 of the 3 seeds, not 3: measured 0.080, 0.089, 0.040 N against 0.073,
+    0.067, 0.061.)"""
     robust = _robust(400.0)
     # The regime where the noise cap holds from the first PI entry: k̂_e never identified
     # (iteration 4 identifies this press, tests/test_identified_pi.py).
@@ -193,8 +193,12 @@ def test_noise_capped_pi_leaves_no_tail_above_ic(seed: int) -> None:
     before = dataclasses.replace(
         robust, robust=dataclasses.replace(robust.robust, noise_integral_ratio=5.0)
     )
-    assert _late_error(0.3, 0.0, seed, robust) <= ic + 0.002 * 5.0
-    assert _late_error(0.3, 0.0, seed, before) > ic + 0.002 * 5.0
+    missed = 0
+    for seed in (1, 2, 3):
+        bar = _late_error(0.3, 0.0, seed, ConstantImpedance()) + 0.002 * 5.0
+        assert _late_error(0.3, 0.0, seed, robust) <= bar, seed
+        missed += _late_error(0.3, 0.0, seed, before) > bar
+    assert missed >= 2
 
 
 @pytest.mark.parametrize("seed", [1, 2])

@@ -94,14 +94,24 @@ def packed_identified(params: StiffnessEstimatorParams, new, noise_std):
     acts on."""
     batch = isinstance(new, np.ndarray) and new.ndim > 1
     column = (lambda i: new[..., i]) if batch else (lambda i: new[i])
-    phase, samples, stiffness, p00, rss = (column(i) for i in _BOUNDED_INDICES)
+    phase, samples, stiffness, p00, rss, offset, p11 = (column(i) for i in _BOUNDED_INDICES)
     fit_sigma = level_noise(noise_std, rss, samples)
-    bounded = level_bounded(params, phase, samples, stiffness, p00, column(3), fit_sigma)
+    bounded = level_bounded(
+        params, phase, samples, stiffness, p00, column(3), fit_sigma, offset, p11
+    )
     return identified(params, column(0), column(1), column(3), noise_std) | bounded
 
 
 #: The level-fit fields :func:`level_bounded` reads, in its argument order.
-_BOUNDED_FIELDS = ("level_phase", "level_samples", "level_stiffness", "level_p00", "level_rss")
+_BOUNDED_FIELDS = (
+    "level_phase",
+    "level_samples",
+    "level_stiffness",
+    "level_p00",
+    "level_rss",
+    "level_offset",
+    "level_p11",
+)
 #: Their packed indices, looked up once (``packed_identified`` runs every control tick).
 _BOUNDED_INDICES = tuple(SCALAR_FIELDS.index(name) for name in _BOUNDED_FIELDS)
 

@@ -36,7 +36,8 @@ rule in the quantities it acts on; ``docs/robust_avic.md`` gives the measurement
   close to the sampled limit; AVIC raises it (a deviation from Eq. 12's fixed b_d).
 * **Switch (Eq. 21).** ε = max(``threshold_fraction`` f_d, ``threshold_noise`` σ̂),
   hysteresis h = max(``hysteresis_fraction`` f_d, ``hysteresis_noise`` σ̂), so noise
-  (or ripple) of σ̂ crosses ε + h with probability ~1e-5 per sample.
+  (or ripple) of σ̂ crosses ε + h with probability ~1e-5 per sample. PI is entered at
+  |e_f| <= ε - h and left at |e_f| > ε + h (:func:`switch_thresholds`, iteration 6).
 * **PI-mode damping floor (cell).** b_PI ≥ ``pi_damping_fraction`` · b_d (0 = off, the
   default): with κ = ω_c b_PI scheduled a heavier b does not slow the loop, and it absorbs
   the momentum of a velocity-clamped approach (:func:`pi_damping`).
@@ -82,6 +83,7 @@ __all__ = [
     "scheduled_pi",
     "scheduled_pi_damping",
     "switch_band",
+    "switch_thresholds",
     "identified_pi",
     "settled_samples",
 ]
@@ -306,6 +308,19 @@ def switch_band(rules: RobustDefaults, *, desired_force, noise_std):
     return eps, h
 
 
+def switch_thresholds(eps, h):
+    """(entry threshold, hysteresis) for ``switching.dwell_step`` from (ε, h) of
+    :func:`switch_band`: enter PI at |e_f| <= ε - h, leave it at |e_f| > ε + h.
+
+    Iteration 6 (a deviation from Eq. 21's single ε): entering at |e_f| <= ε let one noise
+    sample of 1.6 σ enter PI where the true error sits near ε (f_d within a few σ of the
+    force), and the dwell then left it again: 43-69 switches in 4 s on soft noisy surfaces.
+    ε > h always (ε >= 4 σ̂ > 3 σ̂ and ε >= 0.16 f_d > 0.02 f_d), so the entry band is open
+    wherever f_d > 0 or σ̂ > 0.
+    """
+    return maximum(eps - h, 0.0), 2.0 * h
+
+
 def nominal_damping(
     rules: RobustDefaults, *, damping, stiffness, dead_time: float, mass: float = 1.0
 ):
@@ -488,8 +503,12 @@ def identified_pi(
     decayed = minimum(free * n0 / (n0 + settled), free)
     w = where(fast, rules.fast_crossover_fraction * free, maximum(capped, decayed))
     gain = maximum(w * b_pi / stiffness, rules.min_gain_fraction)
-    # Never weaker than IC's own feedback at b_PI (1 + k_p >= 1): on the stiffest surfaces
-    # k̂_e / b_PI is above ω_free (1e5 N/m: 250 1/s against 200), and b_PI >= b_low keeps
-    # that loop damped and sampled-stable (nominal_damping).
-    gain = maximum(gain, 1.0)
+    # Never weaker than IC's own feedback: 1 + k_p >= min(1, b_PI / b_d), the gain whose
+    # loop k̂_e (1 + k_p) / b_PI is IC's k̂_e / b_d where b_PI < b_d, and IC's gain at b_PI
+    # (iteration 4's floor 1) where b_PI >= b_d. On the stiffest surfaces k̂_e / b_PI is
+    # above ω_free (1e5 N/m: 250 1/s against 200), and b_PI >= b_low keeps that loop
+    # damped and sampled-stable (nominal_damping). Floor 1 where b_PI < b_d (iteration 5)
+    # ran the noisy steady state at k̂_e / b_PI, up to 4x IC's bandwidth: twice IC's
+    # true-force noise (docs/robust_avic.md, iteration 6).
+    gain = maximum(gain, minimum(1.0, b_pi / damping))
     return b_pi, gain - 1.0, 0.0 * gain

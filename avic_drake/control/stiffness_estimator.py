@@ -278,6 +278,17 @@ LEVEL_MARGIN = 0.5
 LEVEL_CONTACT_SIGMAS = 3.0
 #: Its start: the mean of the last three forces this many σ̂ / √3 above the contact gate.
 LEVEL_START_SIGMAS = 3.0
+#: The fit's result counts while its intercept c̃ >= -this SE(c̃); it restarts below
+#: -LEVEL_INTERCEPT_RESTART SE(c̃) (a window that began in free space, iteration 6).
+LEVEL_INTERCEPT_USE = 1.5
+#: A fit in contact may run this many level windows (iteration 6).
+LEVEL_WINDOW_LIMIT = 10.0
+LEVEL_INTERCEPT_RESTART = 3.0
+#: After a jump the level fit restarts only this many latencies n later (iteration 6).
+LEVEL_JUMP_WAIT = 3.0
+#: An increment updates k̂_e only where k_max |Δx| is at least this fraction of the gate:
+#: the motion, not the noise, must have moved the force (iteration 6).
+EXCITATION_MOTION = 0.5
 
 
 @dataclasses.dataclass
@@ -436,6 +447,30 @@ def step_columns(params: StiffnessEstimatorParams, columns: list, y: Real, x: Re
         & (abs(dy1) > params.jump_fraction * previous)
         & (abs(k * dx1) < 0.5 * abs(dy1))
     )
+    # The same test over two samples (iteration 6): behind a sensor lag τ a step arrives
+    # spread over ~τ / T samples, and its one-sample share (1 - exp(-T / τ), 10 % at 10 ms)
+    # can stay below the noise threshold while the two-sample share (18 %) is above it.
+    # Its relative threshold is twice the one-sample rule's (two samples of noise change
+    # as much as one, and σ̂ may still be warming up). Not right after a one-sample change
+    # that was itself a jump (the step already seen);
+    # the ratio is still the one-sample y_k / y_{k-1}, so consecutive detections chain to
+    # the ratio the lagged force has shown. x(k - n - 2) and y_{k-2} are the histories'
+    # oldest entries (the step drops x(k - n - 2)).
+    dy2 = forces[2] - forces[0]
+    dx2 = positions[-1 - n] - columns[start]
+    prev1 = forces[1] - forces[0]
+    after_jump = (abs(prev1) > params.jump_noise * noise) & (
+        abs(prev1) > params.jump_fraction * forces[0]
+    )
+    jump = jump | (
+        near
+        & logical_not(after_jump)
+        & (abs(dy2) > params.jump_noise * noise)
+        & (abs(dy2) > 2.0 * params.jump_fraction * forces[0])
+        & (abs(dy1) > 0.25 * abs(dy2))
+        & (dy1 * dy2 > 0)
+        & (abs(k * dx2) < 0.5 * abs(dy2))
+    )
     # A jump needs previous > contact_force >= 0, so the divisor is never 0.
     ratio = clip(where(jump, y / where(jump, previous, 1.0), 1.0), 0.1, 10.0)
     k = clip(k * ratio, low, high)
@@ -449,7 +484,13 @@ def step_columns(params: StiffnessEstimatorParams, columns: list, y: Real, x: Re
     dy = y - anchor_force
     gate = maximum(params.excitation * noise, params.relative_excitation * abs(y))
     moved = anchored & (abs(dy) > gate)
-    excited = moved & (dx * dy > 0)
+    # Iteration 6: the motion must explain part of the gate on the stiffest surface
+    # (k_max |Δx| >= EXCITATION_MOTION gate). In a noisy steady state Δx is the loop's
+    # micro-motion and Δy the noise that crossed the gate; with Δx Δy > 0 required, each
+    # such update raised k̂_e (Δy / Δx >> k̂_e) and the forgetting grew the next gain:
+    # 2.6e4 -> 7e4 N/m in 2 s at 0.3 N. (k_max, not k̂_e: an under-estimate must stay free
+    # to rise.)
+    excited = moved & (dx * dy > 0) & (high * abs(dx) >= EXCITATION_MOTION * gate)
     lam = params.forgetting
     information = where(excited, lam * information + dx * dx, information)
     # excited needs dx * dy > 0, so dx != 0 and information >= dx² > 0.
@@ -477,6 +518,12 @@ def step_columns(params: StiffnessEstimatorParams, columns: list, y: Real, x: Re
     # Level least squares for the first identification (module doc): f = k̃ φ0 + c̃ with
     # φ = (x - x_0, 1), from the first contact sample (the anchor), for level_window samples.
     phase = where(jump, 0.0, level_phase)
+    # After a jump the fit waits LEVEL_JUMP_WAIT · n samples (iteration 6; the sample count
+    # counts up from -that in phase 0): behind a sensor lag the step is still arriving, and a
+    # fit restarted at once read the lagged rise at a fixed penetration as stiffness (a 10x
+    # step up behind 5 ms delay + 5 ms lag: k̂_e = k_max in the bounded mode, the force then
+    # relaxing at k_e / b = 0.4 1/s).
+    waiting = where(jump, -LEVEL_JUMP_WAIT * n, level_samples)
     # It starts once the force looks like contact (the mean of the last three samples
     # 3 σ̂ / √3 above the gate; a start on noise is harmless, module doc) and then takes
     # every sample pressed at least as deep as the start, whatever its measured force: a
@@ -484,6 +531,7 @@ def step_columns(params: StiffnessEstimatorParams, columns: list, y: Real, x: Re
     recent = (forces[0] + forces[1] + forces[2]) / 3.0
     start = (
         (phase < 0.5)
+        & (waiting > -0.5)
         & (recent > contact_force + LEVEL_START_SIGMAS * sigma / math.sqrt(3.0))
         & (count >= params.identified_warmup)
         & (params.level_window > 0)
@@ -495,7 +543,7 @@ def step_columns(params: StiffnessEstimatorParams, columns: list, y: Real, x: Re
     p00 = where(start, LEVEL_PRIOR[0], level_p00)
     p01 = where(start, 0.0, level_p01)
     p11 = where(start, LEVEL_PRIOR[1], level_p11)
-    samples = where(start, 0.0, level_samples)
+    samples = where(start, 0.0, where((phase < 0.5) & (waiting < -0.5), waiting + 1.0, waiting))
     phi = x_now - x0
     pp0 = p00 * phi + p01
     pp1 = p01 * phi + p11
@@ -517,6 +565,18 @@ def step_columns(params: StiffnessEstimatorParams, columns: list, y: Real, x: Re
     # samples whose three forces are above the contact gate, which censors the noise near
     # zero force (measured: 0.11 N for 0.3 N of free-space noise).
     fit_sigma = level_noise(sigma, rss, samples)
+    # A line from contact, not a hinge (iteration 6): a window that began in free space and
+    # then met the surface sees max(0, x - x_e), whose least-squares slope is far below k_e
+    # (0.5 k_e for contact halfway, 0.03 k_e in the last 10 %) while k̃ already looks
+    # significant. The hinge is convex, so its line passes below zero at x_0: c̃ < 0, where
+    # a fit that started in contact has c̃ = f(x_0) >= 0. The fit's result, its bound and
+    # the bounded mode count only while c̃ >= -LEVEL_INTERCEPT_USE SE(c̃) (1.5: 1 cost
+    # noise_0.3 1.04x -> 1.11x the best baseline, 2 left more hinges) and it restarts once
+    # c̃ < -LEVEL_INTERCEPT_RESTART SE(c̃) (measured: a re-contact from free space
+    # behind a 10 ms lag gave k̂_e = 5.8e3 on 7.3e4 N/m; docs/robust_avic.md).
+    se_c = fit_sigma * sqrt(maximum(p11, 0.0))
+    line = lc >= -LEVEL_INTERCEPT_USE * se_c
+    hinge = lc < -LEVEL_INTERCEPT_RESTART * se_c
     # Half the tolerance: the increment RLS's forgetting and σ̂'s fluctuation then keep the
     # transferred estimate identified (at the tolerance itself it was lost within samples).
     tolerance = LEVEL_MARGIN * params.identified_tolerance * lk
@@ -526,6 +586,7 @@ def step_columns(params: StiffnessEstimatorParams, columns: list, y: Real, x: Re
         & (samples >= params.level_min_samples)
         & (count >= params.identified_warmup)
         & (lk > 0)
+        & line
         & (fit_sigma * fit_sigma * p00 <= tolerance * tolerance)
     )
     # While it runs, k̃ + level_upper_bound standard errors bounds k̂_e from above (it only
@@ -540,6 +601,7 @@ def step_columns(params: StiffnessEstimatorParams, columns: list, y: Real, x: Re
         & (params.level_upper_bound > 0)
         & (samples >= params.level_min_samples)
         & (lk > 0)
+        & line
         & significant
     )
     upper = lk + params.level_upper_bound * fit_sigma * sqrt(maximum(p00, 0.0))
@@ -561,10 +623,25 @@ def step_columns(params: StiffnessEstimatorParams, columns: list, y: Real, x: Re
     )
     handed = where(fit_variance > 0, handed, 2.0 / maximum(p00, 1e-300))
     information = where(transfer, handed, information)
-    done = (phase > 0.5) & (level_ok | (samples >= params.level_window))
-    phase = where(start, 1.0, where(done, 2.0, phase))
+    # It ends once handed over or past its window (below); a hinge restarts it (iteration 6).
+    fitting = (phase > 0.5) & (phase < 1.5)
+    done = fitting & level_ok
+    restart = fitting & logical_not(level_ok) & (samples >= params.level_min_samples) & hinge
+    # Past level_window it goes on (to LEVEL_WINDOW_LIMIT windows) only while its samples'
+    # mean force ȳ = c̃ + k̃ φ̄ is LEVEL_START_SIGMAS s / sqrt(n) above 0, φ̄ = -P01 / P00
+    # their mean depth: a slow press of a soft surface under noise is in contact and needs
+    # more samples than one window (85 N/m at 0.3 N and 1 mm/s: ~550), while a fit that
+    # started on free-space noise ends as before (iteration 6).
+    mean_depth = -p01 / where(p00 > 0, p00, 1.0)
+    mean_force = lc + lk * mean_depth
+    in_contact = mean_force * sqrt(maximum(samples, 0.0)) >= LEVEL_START_SIGMAS * fit_sigma
+    expired = (samples >= params.level_window) & (
+        logical_not(in_contact) | (samples >= LEVEL_WINDOW_LIMIT * params.level_window)
+    )
+    done = done | (fitting & expired)
+    phase = where(start, 1.0, where(done, 2.0, where(restart, 0.0, phase)))
     # Bounded PI: while the fit still runs its upper bound is k̂_e (it may raise k̂_e).
-    bounded = level_bounded(params, phase, samples, lk, p00, count, fit_sigma)
+    bounded = level_bounded(params, phase, samples, lk, p00, count, fit_sigma, lc, p11)
     k = where(bounded, clip(upper, low, high), k)
     return [
         k,
@@ -613,14 +690,19 @@ def level_bounded(
     p00: Real,
     noise_samples: Real,
     noise_std: Real,
+    offset: Real = 0.0,
+    p11: Real = 0.0,
 ) -> Real:
     """True while the level fit runs (``phase`` 1) past ``level_min_samples`` with a
     relative standard error s sqrt(P00) / k̃ of at most :func:`bounded_relative_error`
-    (``noise_std`` is the fit's s, :func:`level_noise`): k̂_e is then the fit's upper
-    bound and the PI law may act on it (module doc). Floats or (N,) arrays."""
+    (``noise_std`` is the fit's s, :func:`level_noise`) and an intercept c̃ (``offset``) of
+    at least -LEVEL_INTERCEPT_USE s sqrt(P11) (a fit from contact, not a hinge; iteration
+    6): k̂_e is then the fit's upper bound and the PI law may act on it (module doc).
+    Floats or (N,) arrays."""
     tolerance = bounded_relative_error(params) * stiffness
     return (
-        (params.bounded_tolerance > 0)
+        (offset >= -LEVEL_INTERCEPT_USE * noise_std * sqrt(maximum(p11, 0.0)))
+        & (params.bounded_tolerance > 0)
         & (params.level_upper_bound > 0)
         & (phase > 0.5)
         & (phase < 1.5)

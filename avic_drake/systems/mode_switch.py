@@ -11,7 +11,7 @@ from pydrake.systems.framework import (
     ValueProducer,
 )
 
-from avic_drake.control.gain_schedule import ScheduleContext, switch_band
+from avic_drake.control.gain_schedule import ScheduleContext, switch_band, switch_thresholds
 from avic_drake.control.switching import Mode, SwitchParams, dwell_step, identified_switch
 from avic_drake.systems._ports import depends_on
 
@@ -39,7 +39,8 @@ class FuzzyPiSwitch(LeafSystem):
 
     State: [previous mode, samples held in it] (hysteresis band and minimum dwell,
     ``switching.dwell_step``); the run starts in FUZZY. With a ``schedule`` (robust AVIC)
-    ε and h come from f_d and the measured noise σ̂ (``gain_schedule.switch_band``) and the
+    ε and h come from f_d and the measured noise σ̂ (``gain_schedule.switch_band``; PI is
+    entered at |e_f| <= ε - h, ``switch_thresholds``) and the
     PI mode passes the PI law's own damping increment b_PI - b_d; without one, ε and h are
     ``params.threshold`` and ``params.hysteresis`` and PI runs at Δb = 0 (Eq. 21). Once
     the scheduled estimator reports k̂_e identified, PI is held for every |e_f| and entered
@@ -105,10 +106,10 @@ class FuzzyPiSwitch(LeafSystem):
                 desired_force=self._desired.Eval(context).item(),
                 noise_std=self._noise.Eval(context).item(),
             )
+            entry, hysteresis = switch_thresholds(float(eps), float(h))
             threshold, dwell = identified_switch(
-                float(eps), dwell, self._identified.Eval(context).item() > 0.5, previous
+                entry, dwell, self._identified.Eval(context).item() > 0.5, previous
             )
-            hysteresis = float(h)
         mode, held = dwell_step(
             threshold,
             hysteresis,
