@@ -65,7 +65,13 @@ from avic_drake.control.pi import (
     scheduled_entry_integral,
     velocity_saturated,
 )
-from avic_drake.control.switching import Mode, dwell_step, identified_switch
+from avic_drake.control.switching import (
+    Mode,
+    backoff_dwell,
+    chatter_exits,
+    dwell_step,
+    identified_switch,
+)
 from avic_drake.plants.reduced import contact_force
 from avic_drake.recording import LOG_COLUMNS
 from avic_drake.sensing import (
@@ -234,6 +240,7 @@ def simulate_batch(
     has_sample = np.zeros(n_runs, dtype=bool)
     previous_mode = np.full(n_runs, float(Mode.FUZZY))
     held = np.zeros(n_runs)
+    exits = np.zeros(n_runs)
     integral = np.zeros(n_runs)
     settled = np.zeros(n_runs)  # the scheduled PI law's samples in band
     identified = np.zeros(n_runs, dtype=bool)
@@ -331,9 +338,9 @@ def simulate_batch(
                     fuzzy[i] = float(total) - c.impedance.damping
                 else:
                     fuzzy[i] = objects[which[i]](float(error[i]), float(rate[i]))
-            dwell = min_dwell
+            dwell = backoff_dwell(min_dwell, previous_mode, exits)
             if any_scheduled:
-                band, dwell = identified_switch(band, min_dwell, identified, previous_mode)
+                band, dwell = identified_switch(band, dwell, identified, previous_mode)
             step_mode, step_held = dwell_step(band, band_h, dwell, error, previous_mode, held)
             mode = np.where(adaptive, step_mode, constant)
             in_pi = mode == pi_mode
@@ -387,6 +394,9 @@ def simulate_batch(
             previous_error = error
             previous_rate = rate
             has_sample = np.ones(n_runs, dtype=bool)
+            exits = np.where(
+                adaptive, chatter_exits(min_dwell, previous_mode, step_mode, held, exits), exits
+            )
             previous_mode = np.where(adaptive, step_mode, previous_mode)
             held = step_held
             advanced = clamp_integral(pi, integral_now + error * period)

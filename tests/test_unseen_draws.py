@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 import avic_drake.control.stiffness_estimator as stiffness_estimator
+import avic_drake.control.switching as switching
 from avic_drake.batch import simulate_batch
 from avic_drake.batch_inputs import BatchRun
 from avic_drake.control.config import AdaptiveVariableImpedance, ConstantImpedance
@@ -30,6 +31,7 @@ from avic_drake.control.stiffness_estimator import (
     StiffnessEstimatorState,
     estimator_step,
 )
+from avic_drake.control.switching import Mode, backoff_dwell, chatter_exits
 from avic_drake.plants.reduced import ReducedEnvironment
 from avic_drake.schedule import Schedule
 from avic_drake.systems.sensor import SensorParams
@@ -48,8 +50,11 @@ DRAWS = {
     "lagged_jump": (400.0, 7326.66, 73266.6002, 2.2111, 0.6633, 0.3, 0.002, 0.01, 109),
     # The level fit waits after a jump: ss 69.7 N against IC's 3.24 (k̂_e = k_max).
     "jump_wait": (100.0, 86.0446, 860.4462, 15.4678, 15.4678, 0.02, 0.005, 0.005, 15),
-    # The level fit runs past its window while its mean force shows contact: a slow noisy
-    # press of 113 N/m, ss 4.23 N against IC's 0.012 when it stopped at the window.
+    # Chatter backoff: f_d 1.05 N within ~4 σ of the force, 20 switches with a fixed dwell.
+    "backoff": (100.0, 85.5396, 85.5396, 1.0497, 1.0497, 0.3, 0.005, 0.01, 78),
+    # The level fit runs past its window while its mean force shows contact and the press
+    # deepens: a slow noisy press of 113 N/m, ss 4.23 N against IC's 0.012 when it stopped
+    # at the window.
     "long_fit": (10.0, 113.1715, 50.0, 4.6379, 1.3914, 0.3, 0.0, 0.01, 13),
 }
 
@@ -108,6 +113,40 @@ def test_a_soft_noisy_surface_no_longer_chatters(verdicts) -> None:
     soft surface under noise, docs/robust_avic.md)."""
     v = verdicts["switch"]
     assert v["bounded"] and v["switches"] <= 10, v
+
+
+def test_the_chatter_backoff_bounds_the_switches_where_f_d_is_within_the_noise(
+    verdicts, monkeypatch
+) -> None:
+    """85 N/m, f_d 1.05 N, 0.3 N of noise, 5 ms delay + 10 ms lag: the error crosses any
+    entry band on noise alone. The fixed 50-sample dwell bounded it to 20 switches in 4 s;
+    with the dwell before each PI entry x4 after every short PI stint: 6. (The draw's
+    steady state is still the slow noisy press of a soft surface, docs/robust_avic.md.)"""
+    assert verdicts["backoff"]["switches"] <= 10, verdicts["backoff"]
+    monkeypatch.setattr(switching, "CHATTER_BACKOFF", 1.0)
+    assert _verdict(_run(DRAWS["backoff"]))["switches"] > 10
+
+
+def test_backoff_dwell_and_chatter_exits() -> None:
+    fuzzy, pi = float(Mode.FUZZY), float(Mode.PI)
+    assert backoff_dwell(50.0, fuzzy, 0.0) == 50.0
+    assert backoff_dwell(50.0, fuzzy, 2.0) == 50.0 * switching.CHATTER_BACKOFF**2
+    assert backoff_dwell(50.0, pi, 3.0) == 50.0  # leaving PI is never held longer
+    assert backoff_dwell(0.0, fuzzy, 3.0) == 0.0  # the paper's law (no dwell) stays
+    short, long = 60.0, 50.0 * switching.CHATTER_STINT + 1.0
+    assert chatter_exits(50.0, pi, fuzzy, short, 1.0) == 2.0
+    assert chatter_exits(50.0, pi, fuzzy, long, 3.0) == 0.0
+    assert chatter_exits(50.0, pi, fuzzy, short, 4.0) == switching.CHATTER_MAX_EXITS
+    assert chatter_exits(50.0, fuzzy, pi, short, 2.0) == 2.0  # entering PI counts nothing
+    assert chatter_exits(50.0, pi, pi, short, 2.0) == 2.0
+    arrays = chatter_exits(
+        np.array([50.0, 50.0]),
+        np.array([pi, pi]),
+        np.array([fuzzy, fuzzy]),
+        np.array([short, long]),
+        np.array([0.0, 2.0]),
+    )
+    np.testing.assert_array_equal(arrays, [1.0, 0.0])
 
 
 def test_a_lagged_tenfold_step_up_leaves_no_oscillation(verdicts) -> None:
@@ -193,6 +232,18 @@ def test_without_the_long_fit_the_slow_noisy_press_misses_the_bar(monkeypatch) -
     monkeypatch.setattr(stiffness_estimator, "LEVEL_WINDOW_LIMIT", 1.0)
     v = _verdict(_run(DRAWS["long_fit"]))
     assert v["steady"] > v["steady_bar"], v
+
+
+def test_the_long_fit_stops_when_the_press_stops(monkeypatch) -> None:
+    """Run on into a steady state (LEVEL_PRESS_DEPTH 0), the fit after a 10x step down
+    behind 5 ms delay + 5 ms lag read the loop's micro-motion as a 24x softer surface
+    (k̂_e 157 on 3822 N/m): contact lost, then 2.8 N on f_d 1.7 N, 2.29 N peak-to-peak in
+    the last 0.8 s. Stopped when the press stops: 0.08 N (iteration 5: 0.06; IC, unstable
+    there: 12.9)."""
+    draw = (10.0, 38225.6243, 3822.5624, 1.6992, 1.6992, 0.1, 0.005, 0.005, 99)
+    assert _verdict(_run(draw))["peak_to_peak"] < 0.3
+    monkeypatch.setattr(stiffness_estimator, "LEVEL_PRESS_DEPTH", 0.0)
+    assert _verdict(_run(draw))["peak_to_peak"] > 1.0
 
 
 def _contact_after_free_space(monkeypatch, off: bool) -> float:

@@ -87,6 +87,11 @@ position, so a ±10 mm offset does not bias k̂_e. Three additions make it robus
   its result (P⁻¹ = 2 σ̂² / (s² P00): the increment form then carries the fit's standard
   error) unless the increments are already more precise, and it stops; an identification
   by the increments alone does not stop it (iteration 5). A jump restarts it.
+  Iteration 6: it counts only while its intercept c̃ is not 1.5 standard errors below 0
+  and restarts at 3 (a window begun on free-space noise that then met the surface is a
+  convex hinge, whose line passes below zero at x_0), it waits 3 latencies after a jump,
+  and past ``level_window`` it runs on (to 10 windows) while its mean force shows contact
+  and the press still deepens.
   Bias it does not remove: a surface that moves during the press (1 mm at 0.5 Hz moves
   about 0.3 mm in a 200 ms press), and a lag modelled as a pure delay (exact on a ramp).
 - **Bounded** (iteration 5, :func:`level_bounded`). While the level fit still runs, past
@@ -281,8 +286,10 @@ LEVEL_START_SIGMAS = 3.0
 #: The fit's result counts while its intercept c̃ >= -this SE(c̃); it restarts below
 #: -LEVEL_INTERCEPT_RESTART SE(c̃) (a window that began in free space, iteration 6).
 LEVEL_INTERCEPT_USE = 1.5
-#: A fit in contact may run this many level windows (iteration 6).
+#: A fit in contact may run this many level windows (iteration 6) ...
 LEVEL_WINDOW_LIMIT = 10.0
+#: ... while the press deepens: depth now >= this x the samples' mean depth (a ramp: 2).
+LEVEL_PRESS_DEPTH = 1.5
 LEVEL_INTERCEPT_RESTART = 3.0
 #: After a jump the level fit restarts only this many latencies n later (iteration 6).
 LEVEL_JUMP_WAIT = 3.0
@@ -627,16 +634,19 @@ def step_columns(params: StiffnessEstimatorParams, columns: list, y: Real, x: Re
     fitting = (phase > 0.5) & (phase < 1.5)
     done = fitting & level_ok
     restart = fitting & logical_not(level_ok) & (samples >= params.level_min_samples) & hinge
-    # Past level_window it goes on (to LEVEL_WINDOW_LIMIT windows) only while its samples'
-    # mean force ȳ = c̃ + k̃ φ̄ is LEVEL_START_SIGMAS s / sqrt(n) above 0, φ̄ = -P01 / P00
-    # their mean depth: a slow press of a soft surface under noise is in contact and needs
-    # more samples than one window (85 N/m at 0.3 N and 1 mm/s: ~550), while a fit that
-    # started on free-space noise ends as before (iteration 6).
+    # Past level_window it goes on (to LEVEL_WINDOW_LIMIT windows) only while a slow press
+    # goes on (iteration 6): its samples' mean force ȳ = c̃ + k̃ φ̄ is LEVEL_START_SIGMAS
+    # s / sqrt(n) above 0 (φ̄ = -P01 / P00 their mean depth: in contact, not free-space
+    # noise) and the press still deepens (depth now >= LEVEL_PRESS_DEPTH φ̄; a ramp has
+    # 2 φ̄). A slow press of a soft surface under noise needs more samples than one window
+    # (85 N/m at 0.3 N and 1 mm/s: ~550); a fit running on into a steady state read the
+    # loop's micro-motion behind a 5 ms lag as a 24x softer surface.
     mean_depth = -p01 / where(p00 > 0, p00, 1.0)
     mean_force = lc + lk * mean_depth
     in_contact = mean_force * sqrt(maximum(samples, 0.0)) >= LEVEL_START_SIGMAS * fit_sigma
+    pressing_on = in_contact & (phi >= LEVEL_PRESS_DEPTH * mean_depth)
     expired = (samples >= params.level_window) & (
-        logical_not(in_contact) | (samples >= LEVEL_WINDOW_LIMIT * params.level_window)
+        logical_not(pressing_on) | (samples >= LEVEL_WINDOW_LIMIT * params.level_window)
     )
     done = done | (fitting & expired)
     phase = where(start, 1.0, where(done, 2.0, where(restart, 0.0, phase)))

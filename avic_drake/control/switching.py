@@ -84,6 +84,36 @@ def dwell_step(
     return xp.where(change, want, previous), xp.where(change, 0.0, held + 1.0)
 
 
+#: Chatter backoff (iteration 6): a PI stint shorter than this many dwells that ends in
+#: FUZZY counts as a chatter exit; each one multiplies the dwell before the next PI entry by
+#: CHATTER_BACKOFF, up to CHATTER_MAX_EXITS times; a longer PI stint resets the count.
+CHATTER_STINT = 4.0
+CHATTER_BACKOFF = 4.0
+CHATTER_MAX_EXITS = 4.0
+
+
+def backoff_dwell(min_dwell: Real, previous: Real, exits: Real) -> Real:
+    """The dwell a change out of ``previous`` waits for: min_dwell · CHATTER_BACKOFF^exits
+    out of FUZZY, min_dwell out of PI (iteration 6). Floats or (N,) arrays."""
+    return xp.where(previous == _FUZZY, min_dwell * CHATTER_BACKOFF**exits, min_dwell)
+
+
+def chatter_exits(min_dwell: Real, previous: Real, mode: Real, held: Real, exits: Real) -> Real:
+    """The chatter-exit count after a sample that went from ``previous`` (held ``held``
+    samples) to ``mode``: +1 (to CHATTER_MAX_EXITS) on PI -> FUZZY after fewer than
+    CHATTER_STINT · min_dwell samples in PI, 0 after more, else unchanged.
+
+    Why (a deviation from Eq. 21, like the dwell): where f_d is within ~4 σ of the force the
+    measured error crosses any entry band on noise alone, and a fixed dwell bounds the
+    switches only to duration / dwell (20 in 4 s on 85 N/m, f_d 1.05 N, 0.3 N of noise,
+    5 ms delay + 10 ms lag). Floats or (N,) arrays.
+    """
+    leave = (previous == _PI) & (mode == _FUZZY)
+    short = held < CHATTER_STINT * xp.maximum(min_dwell, 1.0)
+    counted = xp.where(short, xp.minimum(exits + 1.0, CHATTER_MAX_EXITS), 0.0)
+    return xp.where(leave, counted, exits)
+
+
 def identified_switch(threshold: Real, min_dwell: Real, identified: Real, previous: Real):
     """(ε, dwell) for :func:`dwell_step` with the identified PI mode
     (``gain_schedule`` module docstring): where k̂_e is identified the switch wants PI for

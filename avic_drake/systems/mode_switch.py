@@ -12,7 +12,14 @@ from pydrake.systems.framework import (
 )
 
 from avic_drake.control.gain_schedule import ScheduleContext, switch_band, switch_thresholds
-from avic_drake.control.switching import Mode, SwitchParams, dwell_step, identified_switch
+from avic_drake.control.switching import (
+    Mode,
+    SwitchParams,
+    backoff_dwell,
+    chatter_exits,
+    dwell_step,
+    identified_switch,
+)
 from avic_drake.systems._ports import depends_on
 
 _FUZZY = float(Mode.FUZZY)
@@ -37,11 +44,12 @@ class FuzzyPiSwitch(LeafSystem):
         - damping_increment
         - damping_force
 
-    State: [previous mode, samples held in it] (hysteresis band and minimum dwell,
-    ``switching.dwell_step``); the run starts in FUZZY. With a ``schedule`` (robust AVIC)
-    ε and h come from f_d and the measured noise σ̂ (``gain_schedule.switch_band``; PI is
-    entered at |e_f| <= ε - h, ``switch_thresholds``) and the
-    PI mode passes the PI law's own damping increment b_PI - b_d; without one, ε and h are
+    State: [previous mode, samples held in it, chatter exits] (hysteresis band and minimum
+    dwell, ``switching.dwell_step``; the dwell before a PI entry grows with the chatter
+    exits, ``switching.backoff_dwell``, iteration 6); the run starts in FUZZY. With a
+    ``schedule`` (robust AVIC) ε and h come from f_d and the measured noise σ̂
+    (``gain_schedule.switch_band``; PI is entered at |e_f| <= ε - h, ``switch_thresholds``)
+    and the PI mode passes the PI law's own damping increment b_PI - b_d; without one, ε and h are
     ``params.threshold`` and ``params.hysteresis`` and PI runs at Δb = 0 (Eq. 21). Once
     the scheduled estimator reports k̂_e identified, PI is held for every |e_f| and entered
     without the dwell (``switching.identified_switch``, iteration 4).
@@ -69,7 +77,7 @@ class FuzzyPiSwitch(LeafSystem):
             self._identified = self.DeclareVectorInputPort("stiffness_identified", 1)
             band_inputs += [self._desired, self._noise, self._identified]
             increment_inputs += [self._desired, self._noise, self._pi_increment]
-        self.DeclareDiscreteState([float(Mode.FUZZY), 0.0])
+        self.DeclareDiscreteState([float(Mode.FUZZY), 0.0, 0.0])
         self.DeclarePeriodicDiscreteUpdateEvent(
             period_sec=period, offset_sec=0.0, update=self._UpdateMode
         )
@@ -77,7 +85,7 @@ class FuzzyPiSwitch(LeafSystem):
         self._step = self.DeclareCacheEntry(
             description="mode_step",
             value_producer=ValueProducer(
-                allocate=lambda: AbstractValue.Make((0.0, 0.0)), calc=self._CalcStep
+                allocate=lambda: AbstractValue.Make((0.0, 0.0, 0.0)), calc=self._CalcStep
             ),
             prerequisites_of_calc=depends_on(self, *band_inputs),
         )
@@ -96,8 +104,9 @@ class FuzzyPiSwitch(LeafSystem):
         )
 
     def _CalcStep(self, context: Context, value: AbstractValue) -> None:
-        previous, held = context.get_discrete_state_vector().value().tolist()
-        dwell = self._params.min_dwell
+        previous, held, exits = context.get_discrete_state_vector().value().tolist()
+        min_dwell = self._params.min_dwell
+        dwell = float(backoff_dwell(min_dwell, previous, exits))
         if self._schedule is None:
             threshold, hysteresis = self._params.threshold, self._params.hysteresis
         else:
@@ -110,7 +119,7 @@ class FuzzyPiSwitch(LeafSystem):
             threshold, dwell = identified_switch(
                 entry, dwell, self._identified.Eval(context).item() > 0.5, previous
             )
-        mode, held = dwell_step(
+        mode, now_held = dwell_step(
             threshold,
             hysteresis,
             dwell,
@@ -118,7 +127,8 @@ class FuzzyPiSwitch(LeafSystem):
             previous,
             held,
         )
-        value.set_value((float(mode), float(held)))
+        exits = chatter_exits(min_dwell, previous, mode, held, exits)
+        value.set_value((float(mode), float(now_held), float(exits)))
 
     def _CalcMode(self, context: Context, output: BasicVector) -> None:
         output.SetAtIndex(0, self._step.Eval(context)[0])
