@@ -107,9 +107,11 @@ position, so a ±10 mm offset does not bias k̂_e. Three additions make it robus
   half of it) is a step of the environment at a fixed penetration. With the surface
   position unchanged the stiffness ratio is the force ratio, so k̂_e ← k̂_e y_k / y_{k-1}
   (ratio clipped to [0.1, 10]) and the information is reset to the prior so that the RLS
-  re-identifies quickly. Seraji & Colbaugh 1997 estimate (k_e, x_e) jointly by RLS on
-  f = k_e (x - x_e); this one-parameter increment form with the gate and the jump rule is
-  a deviation, chosen because AVIC never needs x̂_e.
+  re-identifies quickly. The same test over two samples (twice the relative threshold,
+  iteration 6) sees a step that a sensor lag spreads over several samples. Seraji &
+  Colbaugh 1997 estimate (k_e, x_e) jointly by RLS on f = k_e (x - x_e); this
+  one-parameter increment form with the gate and the jump rule is a deviation, chosen
+  because AVIC never needs x̂_e.
 """
 
 import dataclasses
@@ -286,11 +288,11 @@ LEVEL_START_SIGMAS = 3.0
 #: The fit's result counts while its intercept c̃ >= -this SE(c̃); it restarts below
 #: -LEVEL_INTERCEPT_RESTART SE(c̃) (a window that began in free space, iteration 6).
 LEVEL_INTERCEPT_USE = 1.5
+LEVEL_INTERCEPT_RESTART = 3.0
 #: A fit in contact may run this many level windows (iteration 6) ...
 LEVEL_WINDOW_LIMIT = 10.0
 #: ... while the press deepens: depth now >= this x the samples' mean depth (a ramp: 2).
 LEVEL_PRESS_DEPTH = 1.5
-LEVEL_INTERCEPT_RESTART = 3.0
 #: After a jump the level fit restarts only this many latencies n later (iteration 6).
 LEVEL_JUMP_WAIT = 3.0
 #: An increment updates k̂_e only where k_max |Δx| is at least this fraction of the gate:
@@ -459,10 +461,10 @@ def step_columns(params: StiffnessEstimatorParams, columns: list, y: Real, x: Re
     # can stay below the noise threshold while the two-sample share (18 %) is above it.
     # Its relative threshold is twice the one-sample rule's (two samples of noise change
     # as much as one, and σ̂ may still be warming up). Not right after a one-sample change
-    # that was itself a jump (the step already seen);
-    # the ratio is still the one-sample y_k / y_{k-1}, so consecutive detections chain to
-    # the ratio the lagged force has shown. x(k - n - 2) and y_{k-2} are the histories'
-    # oldest entries (the step drops x(k - n - 2)).
+    # that was itself a jump (the step already seen). The ratio is still the one-sample
+    # y_k / y_{k-1}, so consecutive detections chain to the ratio the lagged force has
+    # shown. x(k - n - 2) and y_{k-2} are the histories' oldest entries (the step drops
+    # x(k - n - 2)).
     dy2 = forces[2] - forces[0]
     dx2 = positions[-1 - n] - columns[start]
     prev1 = forces[1] - forces[0]
