@@ -16,7 +16,6 @@ import dataclasses
 import numpy as np
 import pytest
 
-import avic_drake.control.stiffness_estimator as stiffness_estimator
 from avic_drake.batch import simulate_batch
 from avic_drake.batch_inputs import BatchRun
 from avic_drake.control.config import AdaptiveVariableImpedance, ConstantImpedance
@@ -181,17 +180,13 @@ ITERATION_3 = dict(contact_force=0.05, max_decrease=0.2, identified_tolerance=0.
 
 
 @pytest.mark.parametrize("stiffness", [100.0, 5000.0])
-def test_identified_mode_settles_faster_on_ideal_surfaces(stiffness, monkeypatch) -> None:
+def test_identified_mode_settles_faster_on_ideal_surfaces(stiffness) -> None:
     """f_d 5 -> 20 N at 2 s on an ideal sensor: IAE at most half of iteration 3's, the step
     taken in PI (one mode switch in the whole run), overshoot below 5 % of the step, no
-    steady-state error. Iteration 3 with the level fit as it was then, stopped at its
-    window (iteration 6 runs it on while in contact, which alone takes iteration 3's rules
-    from 2.21 / 0.42 N s to 0.42 / 0.20 here, 100 / 5000 N/m)."""
+    steady-state error."""
     desired = Schedule(times=[0.0, 2.0], values=[5.0, 20.0])
     iae = {}
     for name, config in (("new", _avic()), ("old", _avic(**ITERATION_3))):
-        if name == "old":
-            monkeypatch.setattr(stiffness_estimator, "LEVEL_WINDOW_LIMIT", 1.0)
         force, f_d, mode = _run(config, stiffness, desired)
         iae[name] = np.abs(force - f_d).sum() * T
         if name == "new":
