@@ -450,12 +450,7 @@ def step_columns(params: StiffnessEstimatorParams, columns: list, y: Real, x: Re
     dy1 = forces[2] - forces[1]
     dx1 = positions[-1 - n] - positions[-2 - n]
     previous = forces[1]
-    jump = (
-        near
-        & (abs(dy1) > params.jump_noise * noise)
-        & (abs(dy1) > params.jump_fraction * previous)
-        & (abs(k * dx1) < 0.5 * abs(dy1))
-    )
+    jump = near & _jump_sized(params, dy1, previous, noise) & (abs(k * dx1) < 0.5 * abs(dy1))
     # The same test over two samples (iteration 6): behind a sensor lag τ a step arrives
     # spread over ~τ / T samples, and its one-sample share (1 - exp(-T / τ), 10 % at 10 ms)
     # can stay below the noise threshold while the two-sample share (18 %) is above it.
@@ -468,14 +463,11 @@ def step_columns(params: StiffnessEstimatorParams, columns: list, y: Real, x: Re
     dy2 = forces[2] - forces[0]
     dx2 = positions[-1 - n] - columns[start]
     prev1 = forces[1] - forces[0]
-    after_jump = (abs(prev1) > params.jump_noise * noise) & (
-        abs(prev1) > params.jump_fraction * forces[0]
-    )
+    after_jump = _jump_sized(params, prev1, forces[0], noise)
     jump = jump | (
         near
         & logical_not(after_jump)
-        & (abs(dy2) > params.jump_noise * noise)
-        & (abs(dy2) > 2.0 * params.jump_fraction * forces[0])
+        & _jump_sized(params, dy2, forces[0], noise, scale=2.0)
         & (abs(dy1) > 0.25 * abs(dy2))
         & (dy1 * dy2 > 0)
         & (abs(k * dx2) < 0.5 * abs(dy2))
@@ -679,6 +671,14 @@ def step_columns(params: StiffnessEstimatorParams, columns: list, y: Real, x: Re
         *positions,
         *forces,
     ]
+
+
+def _jump_sized(params: StiffnessEstimatorParams, change, base, noise, scale: float = 1.0):
+    """A force change as large as the jump rule asks: above ``jump_noise`` · √2 σ̂ (``noise``)
+    and above ``scale`` · ``jump_fraction`` · ``base`` (floats or arrays)."""
+    return (abs(change) > params.jump_noise * noise) & (
+        abs(change) > scale * params.jump_fraction * base
+    )
 
 
 def level_noise(noise_std: Real, rss: Real, samples: Real) -> Real:
