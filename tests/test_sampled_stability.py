@@ -554,3 +554,84 @@ def test_check_agrees_with_simulation_on_a_gain_stiffness_period_grid() -> None:
         )[:, 0]
         scale = np.abs(drake_measured).max()
         np.testing.assert_allclose(updates, drake_measured, rtol=0, atol=1e-9 * scale)
+
+
+def _late_force(config, stiffness: float, sensor: SensorParams, duration: float = 4.0):
+    """True contact force over the last second of a Drake run from zero force, f_d = 5 N."""
+    from avic_drake.scenario import Scenario
+    from avic_drake.simulation import simulate_controller
+
+    environment = ReducedEnvironment(
+        stiffness=Schedule(times=[0.0], values=[stiffness]),
+        desired_force=Schedule(times=[0.0], values=[5.0]),
+    )
+    scenario = Scenario(duration=duration, environment=environment, sensor=sensor)
+    run = simulate_controller(scenario, config)
+    time, force = run.columns["time"], run.columns["contact_force"]
+    return force[time >= duration - 1.0]
+
+
+def test_ringing_loops_are_refused_with_one_line() -> None:
+    """Stable, but ringing through a run: refused, named, and the Drake run shows why."""
+    from avic_drake.control.duan import DuanAdaptiveImpedance
+    from avic_drake.control.jung import JungAdaptiveReference
+
+    duan = DuanAdaptiveImpedance(impedance=ImpedanceParams(mass=1.0, damping=203.0), sigma=0.0621)
+    sensor = SensorParams(delay=5e-4, lag_time_constant=2e-3)
+    (margin,) = analyze_controller(duan, period=5e-4, sensor=sensor, stiffnesses=[3580.0])
+    assert margin.stable and margin.decay_rate > MIN_DECAY_RATE and margin.ringing
+    with pytest.raises(SampledStabilityError) as error:
+        check_controller(duan, period=5e-4, sensor=sensor, stiffnesses=[3580.0])
+    message = str(error.value)
+    assert "\n" not in message
+    assert message.startswith("Duan2018: adaptive-damping mode rings at k_e = 3580 N/m")
+    assert "zeta = 0.00312" in message and "decay 0.1486 1/s" in message
+    assert "RINGING" in format_margins([margin])
+
+    jung = JungAdaptiveReference(impedance=PAPER, eta=5.0)
+    with pytest.raises(SampledStabilityError, match=r"^Jung2004: adaptive-reference mode rings"):
+        check_controller(jung, stiffnesses=[500.0])
+    late = _late_force(jung, 500.0, SensorParams())
+    assert np.ptp(late) > 0.1, "4 s after the step Jung's force still rings"
+    # The same law with a gain that settles passes.
+    check_controller(JungAdaptiveReference(impedance=PAPER, eta=0.01), stiffnesses=[500.0])
+
+
+def test_ringing_floor_agrees_with_drake_runs_of_the_baselines() -> None:
+    """Random Duan / Jung gains, stiffnesses, dampings and sensors in the Drake diagram (4 s
+    from zero force to f_d = 5 N): no point the check passes still rings in its last second
+    (>= 4 mean crossings and a peak-to-peak above 10 % of f_d), and every point it refuses
+    as ringing is still outside the ±2 % band there. The sample holds passes that are
+    lightly damped but fast (ζ < 0.1, decay >= 1 1/s): the floor needs both conditions."""
+    from avic_drake.control.duan import DuanAdaptiveImpedance
+    from avic_drake.control.jung import JungAdaptiveReference
+
+    rng = np.random.default_rng(5)
+    counts = {"pass": 0, "ringing": 0, "light pass": 0}
+    for i in range(60):
+        damping = float(np.exp(rng.uniform(math.log(50.0), math.log(1000.0))))
+        stiffness = float(np.exp(rng.uniform(math.log(200.0), math.log(2e4))))
+        sensor = SensorParams(lag_time_constant=float(rng.choice([0.0, 2e-3])))
+        gain = float(np.exp(rng.uniform(math.log(1e-3), math.log(3.0))))
+        impedance = ImpedanceParams(mass=1.0, damping=damping)
+        if i % 2 == 0:
+            if gain >= damping * 1e-3:  # Duan's Routh bound σ < b_d λ / m_d: refused earlier
+                continue
+            config = DuanAdaptiveImpedance(impedance=impedance, sigma=gain)
+        else:
+            config = JungAdaptiveReference(impedance=impedance, eta=gain)
+        (margin,) = analyze_controller(config, sensor=sensor, stiffnesses=[stiffness])
+        if not margin.stable:
+            continue
+        late = _late_force(config, stiffness, sensor)
+        crossings = int(np.sum(np.diff(np.sign(late - late.mean())) != 0))
+        rings = crossings >= 4 and np.ptp(late) > 0.5
+        where = f"point {i}: {config.name} gain {gain:.3g}, b {damping:.3g}, k_e {stiffness:.3g}"
+        if margin.passes():
+            counts["pass"] += 1
+            counts["light pass"] += margin.damping_ratio < 0.1
+            assert not rings, f"{where}: passed but rings (ptp {np.ptp(late):.3g} N)"
+        elif margin.ringing:
+            counts["ringing"] += 1
+            assert np.abs(late - 5.0).max() > 0.1, f"{where}: refused as ringing but settled"
+    assert counts["pass"] >= 15 and counts["ringing"] >= 4 and counts["light pass"] >= 3, counts

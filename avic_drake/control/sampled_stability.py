@@ -74,6 +74,20 @@ The floor cannot be higher. The paper's own PI design has a slowest real pole ne
 pass. The floor is a period-independent decay rate, so one number serves every control
 period.
 
+Ringing floor (:data:`RINGING_DAMPING_RATIO`, :data:`RINGING_DECAY_RATE`). A stable loop
+can still look like a limit cycle: Duan 2018 with σ = 0.062 (b_d = 203, k_e = 3580 N/m,
+0.5 ms, lagged sensor) has a pole pair with ζ = 0.003 that decays at 0.15 1/s, and its
+force rings ±1.6 N at 7.6 Hz after 8 s. So the check also refuses an oscillatory pole
+(complex, or real and negative: it alternates every sample) with ζ < 0.1 **and** decay
+< 1 1/s: fewer than 1.6 cycles per e-fold and more than 3 s to 5 %, the length of the
+paper's runs. Either condition alone refuses a loop that settles: the built-in matrix has
+Seraji's impedance at b_d = 10 (ζ = 0.03, decaying at 4.7 1/s, gone in a second) and
+Duan's and Jung's integral modes on 50 N/m (0.06 1/s, ζ = 0.68, no ringing). The floor
+applies to the loops that run as checked (IC, PI, the baselines, the scheduled AVIC's
+loops), not to the fuzzy mode's frozen-damping members, which bound a damping that the
+rule table moves on (the trimming cell's flexible panel has a b_min member at ζ = 0.008),
+nor to the transient start case.
+
 Stiffness. A scenario checks the k_e values it runs, plus a declared range. When the
 stiffness is unknown, :data:`DEFAULT_STIFFNESS_RANGE` = (50, 1e5) N/m applies, the
 environment range of issue 11.
@@ -117,6 +131,8 @@ __all__ = [
     "DEFAULT_POINTS",
     "DEFAULT_STIFFNESS_RANGE",
     "MIN_DECAY_RATE",
+    "RINGING_DAMPING_RATIO",
+    "RINGING_DECAY_RATE",
     "SampledStabilityError",
     "StabilityMargin",
     "analyze_controller",
@@ -130,6 +146,11 @@ __all__ = [
 #: Slowest acceptable decay rate of any sampled closed-loop pole [1/s], i.e.
 #: |z| <= exp(-MIN_DECAY_RATE T). Justified in the module docstring.
 MIN_DECAY_RATE = 0.05
+#: An oscillatory pole below this damping ratio ζ [-] AND below RINGING_DECAY_RATE rings
+#: through a run (module docstring, "Ringing floor").
+RINGING_DAMPING_RATIO = 0.1
+#: [1/s]: see RINGING_DAMPING_RATIO.
+RINGING_DECAY_RATE = 1.0
 #: Environment stiffness range [N/m] used when nothing is declared ("unknown stiffness").
 DEFAULT_STIFFNESS_RANGE = (50.0, 1e5)
 #: Log-spaced stiffness points over a range (the scenario's exact values are added).
@@ -161,6 +182,9 @@ class StabilityMargin:
     # A transient case (the scheduled AVIC's start at k̂_e = k_max): it must be stable, the
     # decay floor does not apply (the estimator leaves it within tens of samples).
     transient: bool = False
+    # The least-decaying ringing pole z (ζ < RINGING_DAMPING_RATIO and decay <
+    # RINGING_DECAY_RATE) of a loop that runs as checked; None if there is none.
+    ringing_pole: complex | None = None
 
     @property
     def stable(self) -> bool:
@@ -194,14 +218,43 @@ class StabilityMargin:
             return 1.0
         return -s.real / abs(s) if abs(s) > 0 else 0.0
 
+    @property
+    def ringing(self) -> bool:
+        """A stable loop with a lightly damped, slowly decaying oscillation (module doc)."""
+        return self.ringing_pole is not None
+
     def passes(self, min_decay_rate: float = MIN_DECAY_RATE) -> bool:
-        """Stable, and the slowest mode decays at least at ``min_decay_rate`` [1/s]
-        (only stable for a ``transient`` case)."""
-        return self.stable and (self.transient or self.decay_rate >= min_decay_rate)
+        """Stable, the slowest mode decays at least at ``min_decay_rate`` [1/s] and no
+        pole rings (only stable for a ``transient`` case)."""
+        return self.stable and (
+            self.transient or (self.decay_rate >= min_decay_rate and not self.ringing)
+        )
 
 
-def _dominant(a: np.ndarray) -> tuple[float, complex]:
-    poles = np.linalg.eigvals(a)
+def pole_decay_and_damping(pole: complex, period: float) -> tuple[float, float]:
+    """(decay -Re s [1/s], ζ = -Re s / |s|) of s = ln z / T; (inf, 1) for z = 0."""
+    if pole == 0:
+        return math.inf, 1.0
+    s = complex(np.log(complex(pole))) / period
+    return -s.real, (-s.real / abs(s) if abs(s) > 0 else 0.0)
+
+
+def ringing_pole(poles: Iterable[complex], period: float) -> complex | None:
+    """The least-decaying pole that rings: oscillatory (Im z != 0, or z < 0: it alternates
+    every sample), ζ < RINGING_DAMPING_RATIO and decay < RINGING_DECAY_RATE; else None."""
+    worst = None
+    for z in poles:
+        z = complex(z)
+        if abs(z) == 0 or (abs(z.imag) <= 1e-12 * abs(z) and z.real > 0):
+            continue
+        decay, zeta = pole_decay_and_damping(z, period)
+        rings = zeta < RINGING_DAMPING_RATIO and decay < RINGING_DECAY_RATE
+        if rings and (worst is None or decay < worst[0]):
+            worst = (decay, z if z.imag >= 0 else z.conjugate())
+    return None if worst is None else worst[1]
+
+
+def _dominant(poles: np.ndarray) -> tuple[float, complex]:
     radii = np.abs(poles)
     top = radii.max()
     # Of the poles at (nearly) the top radius prefer the one with Im >= 0.
@@ -271,12 +324,18 @@ def analyze_loop(
     for mode_name, family in families.items():
         for k in stiffnesses:
             worst = None
+            ringing = None
             for loop in family:
-                radius, pole = _dominant(
+                poles = np.linalg.eigvals(
                     closed_loop_matrix(loop.controller, stiffness=k, period=period, sensor=sensor)
                 )
+                radius, pole = _dominant(poles)
                 if worst is None or radius > worst[0]:
                     worst = (radius, pole, loop.damping, loop.transient)
+                if loop.damping is None and not loop.transient:
+                    candidate = ringing_pole(poles, period)
+                    if candidate is not None and (ringing is None or abs(candidate) > abs(ringing)):
+                        ringing = candidate
             margins.append(
                 StabilityMargin(
                     controller=controller,
@@ -287,6 +346,7 @@ def analyze_loop(
                     dominant_pole=worst[1],
                     damping=worst[2],
                     transient=worst[3],
+                    ringing_pole=ringing,
                 )
             )
     return margins
@@ -324,13 +384,26 @@ def analyze_controller(
 
 
 def _failure_line(failing: list[StabilityMargin], min_decay_rate: float) -> str:
-    worst = min(failing, key=lambda m: m.decay_rate)
+    # Unstable before slow before ringing; within each, the slowest.
+    worst = min(
+        failing,
+        key=lambda m: (m.stable, m.stable and m.decay_rate >= min_decay_rate, m.decay_rate),
+    )
     ks = sorted(m.stiffness for m in failing if m.mode == worst.mode)
     where = f"k_e = {worst.stiffness:.6g} N/m"
     if len(ks) > 1:
         where += f" (fails on {len(ks)} grid points, k_e {ks[0]:.6g}..{ks[-1]:.6g} N/m)"
     z = worst.dominant_pole
     damping = f", frozen b = {worst.damping:.4g} N s/m" if worst.damping is not None else ""
+    if worst.stable and worst.decay_rate >= min_decay_rate and not worst.transient:
+        z = worst.ringing_pole
+        decay, zeta = pole_decay_and_damping(z, worst.period)
+        return (
+            f"{worst.controller}: {worst.mode} mode rings at {where}, T = {worst.period:g} s"
+            f"{damping}: sampled pole z = {z.real:.6g}{z.imag:+.6g}j, zeta = {zeta:.3g}, "
+            f"decay {decay:.4g} 1/s (floor: zeta >= {RINGING_DAMPING_RATIO:g} or decay >= "
+            f"{RINGING_DECAY_RATE:g} 1/s)"
+        )
     what = (
         "unstable" if not worst.stable else f"decays slower than the floor {min_decay_rate:g} 1/s"
     )
@@ -407,7 +480,15 @@ def format_margins(
     table = [header]
     for m in rows:
         z, s = m.dominant_pole, m.continuous_pole
-        status = "ok" if m.passes(min_decay_rate) else ("UNSTABLE" if not m.stable else "SLOW")
+        status = (
+            "ok"
+            if m.passes(min_decay_rate)
+            else (
+                "UNSTABLE"
+                if not m.stable
+                else ("SLOW" if m.transient or m.decay_rate < min_decay_rate else "RINGING")
+            )
+        )
         table.append(
             (
                 m.controller,
@@ -429,5 +510,9 @@ def format_margins(
         for row in table
     ]
     lines.insert(1, "  ".join("-" * w for w in widths))
-    lines.append(f"floor: stable and decay >= {min_decay_rate:g} 1/s (|z| <= exp(-floor T))")
+    lines.append(
+        f"floor: stable and decay >= {min_decay_rate:g} 1/s (|z| <= exp(-floor T)); no "
+        f"oscillatory pole with zeta < {RINGING_DAMPING_RATIO:g} and decay < "
+        f"{RINGING_DECAY_RATE:g} 1/s (RINGING)"
+    )
     return "\n".join(lines)
