@@ -12,8 +12,14 @@ costs behind them (this 2-core machine):
   minutes per controller, 4 under load (SECONDS_PER_STEP keeps the loaded figure); the cell
   costs about 1.6 ms per step (real-time factor 0.62 at 1 kHz), about 55 minutes per
   controller.
-- **Sensor delay**: ``round(delay / control_period) <= MAX_DELAY_SAMPLES`` (10 000 samples,
-  10 s at 1 kHz): the delay line lives in the discrete state and is shifted every step.
+- **Sensor delay**: ``round(delay / control_period) <= MAX_DELAY_SAMPLES`` (100 samples,
+  0.1 s at 1 kHz). The delay line lives in the discrete state, and the sampled stability
+  check that every load runs (``control/sampled_stability.py``) gives each delay sample a
+  state of the closed-loop matrix it eigen-decomposes for every mode and k_e. Its cost grows
+  with the cube of the delay: ``avic-drake check trimming_cell`` took 8.5 s at 0.1 s of
+  delay, 41 s at 0.2 s, and more than a minute at 0.5 s (until this bound, a load that
+  looked hung). A force loop behind 100 periods of dead time has a usable bandwidth below
+  0.3 / (100 T), 3 rad/s at 1 kHz: no supporting force is held that way.
 - **Centroid grid**: ``fuzzy.centroid_resolution <= MAX_CENTROID_RESOLUTION`` (10 001): the
   (7, n) membership matrix is 0.56 MB and every inference sums over it.
 """
@@ -26,7 +32,7 @@ from avic_drake.errors import RunCostError
 #: Control steps one controller's run may take (duration / control_period).
 MAX_CONTROL_STEPS = 2_000_000
 #: Samples of the sensor's transport-delay line (round(delay / control_period)).
-MAX_DELAY_SAMPLES = 10_000
+MAX_DELAY_SAMPLES = 100
 #: Output-universe samples of the fuzzy centroid defuzzification.
 MAX_CENTROID_RESOLUTION = 10_001
 
@@ -117,7 +123,7 @@ def check_delay_samples(delay: float, period: float, *, field: str = "sensor.del
     if not math.isfinite(samples) or samples > MAX_DELAY_SAMPLES + 0.5:
         raise RunCostError(
             f"{field} = {delay:g} s is {samples:.3g} samples at control_period = {period:g} s; "
-            f"the delay line holds at most {MAX_DELAY_SAMPLES} samples "
-            f"({MAX_DELAY_SAMPLES * period:g} s)"
+            f"the delay line and the sampled stability check hold at most {MAX_DELAY_SAMPLES} "
+            f"samples ({MAX_DELAY_SAMPLES * period:g} s)"
         )
     return int(round(samples))

@@ -75,7 +75,9 @@ def test_run_cost_estimate_of_an_accepted_run():
 def test_delay_line_is_bounded_in_samples():
     assert bounds.check_delay_samples(0.0, 1e-3) == 0
     assert bounds.check_delay_samples(0.0104, 1e-3) == 10
-    assert bounds.check_delay_samples(10.0, 1e-3) == bounds.MAX_DELAY_SAMPLES
+    assert bounds.check_delay_samples(0.1, 1e-3) == bounds.MAX_DELAY_SAMPLES == 100
+    with pytest.raises(RunCostError, match=r"sensor.delay = 0.102 s is 102 samples"):
+        bounds.check_delay_samples(0.102, 1e-3)
     with pytest.raises(RunCostError, match=r"sensor.delay = 1e\+06 s is 1e\+09 samples"):
         bounds.check_delay_samples(1e6, 1e-3)
     with pytest.raises(RunCostError, match="sensor.delay"):
