@@ -26,6 +26,7 @@ from avic_drake.control.config import (
 )
 from avic_drake.control.fuzzy import FuzzyDampingInference
 from avic_drake.control.sampled_stability import StabilityMargin, analyze_controller, check_margins
+from avic_drake.control.seraji import SerajiIndirectAdaptive
 from avic_drake.errors import ConfigError
 from avic_drake.plants.reduced import ReducedEnvironment
 from avic_drake.systems.sensor import SensorParams
@@ -91,6 +92,31 @@ class Scenario:
                 tuple(stiffnesses),
             )
         return margins
+
+    def stability_notes(self) -> list[str]:
+        """What the sampled check passes but does not cover, one line per controller
+        (Seraji's first press: ``baseline_loops.seraji_servo_note``); printed by ``check``
+        and, on stderr, by ``run``."""
+        from avic_drake.control.baseline_loops import seraji_servo_note
+        from avic_drake.control.sampled_stability import stiffness_grid
+
+        stiffness_range, stiffnesses = self.environment.stability_stiffnesses()
+        grid = stiffness_grid(
+            None if stiffness_range is None else tuple(stiffness_range), tuple(stiffnesses)
+        )
+        notes = []
+        for controller in self.controllers:
+            if isinstance(controller, SerajiIndirectAdaptive):
+                note = seraji_servo_note(
+                    controller,
+                    self.environment.control_period,
+                    delay=self.sensor.delay,
+                    lag_time_constant=self.sensor.lag_time_constant,
+                    stiffness=max(grid),
+                )
+                if note is not None:
+                    notes.append(note)
+        return notes
 
     def _validate(self) -> None:
         if not isinstance(self.description, str):

@@ -399,3 +399,33 @@ controllers:
 def test_dataclass_fields_are_commented() -> None:
     for config in BASELINES:
         assert dataclasses.fields(config)
+
+
+def test_seraji_servo_that_outruns_the_dead_time_passes_the_check_with_a_note() -> None:
+    """The frozen-estimate check passes k_d = 7.6e6 N/m behind 1 ms delay + 2 ms lag; the
+    Drake run shows the first press it cannot see (the RLS anchors on a 59 N sample, clips
+    k̂_e to its minimum, and the pad retreats metres), and the scenario carries the note."""
+    from avic_drake.scenario import Scenario
+
+    seraji = SerajiIndirectAdaptive(
+        impedance=SerajiImpedanceParams(mass=1.0, damping=507.0, stiffness=7.57e6)
+    )
+    environment = ReducedEnvironment(stiffness=Schedule(times=[0.0], values=[17800.0]))
+    sensor = SensorParams(delay=1e-3, lag_time_constant=2e-3)
+    scenario = Scenario(duration=0.3, environment=environment, sensor=sensor, controllers=[seraji])
+    scenario.validate()  # the check passes
+    (note,) = scenario.stability_notes()
+    assert note.startswith("Seraji1997: omega_n T_d = 12.4 >= 1")
+    run = simulate_controller(scenario, seraji)
+    assert run.columns["contact_force"].max() > 100.0
+    assert run.columns["commanded_position"][-1] < -1.0
+    assert np.all(run.columns["contact_force"][run.columns["time"] > 0.1] == 0.0)
+
+    # The tuned Seraji on an ideal sensor has no note; behind 10 ms of lag it has one.
+    tuned = dataclasses.replace(
+        seraji, impedance=SerajiImpedanceParams(mass=1.0, damping=400.0, stiffness=21147.0)
+    )
+    ideal = dataclasses.replace(scenario, sensor=SensorParams(), controllers=[tuned])
+    assert ideal.stability_notes() == []
+    lagged = dataclasses.replace(ideal, sensor=SensorParams(lag_time_constant=0.01))
+    assert "omega_n T_d = 2.27" in lagged.stability_notes()[0]

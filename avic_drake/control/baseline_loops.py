@@ -9,6 +9,18 @@ baseline's own ``*_closed_loop_matrix`` (``tests/test_check.py``).
 
 Not covered, as for IC and AVIC: the anti-windup clamp ``adaptation_limit``, the idle
 branch while f_d <= 0, the velocity clamp and contact loss (all nonlinear).
+
+Seraji's first press (:func:`seraji_servo_note`). With its estimates frozen Seraji's loop
+is linear, and that is all the check sees. The press from the prior k̂_e is not: where the
+impedance's natural frequency ω_n = sqrt((k_d + k_e) / m_d) times the loop dead time T_d
+is 1 or more, the servo reaches x̂_e + f_d / k̂_e(prior) before the sensor reports the
+contact. The RLS then anchors on a large force and can clip k̂_e to its minimum (one run
+put x̂_e at -5.9 m, and the pad retreated for the rest of the run). Measured on 108 random
+configurations that the check passes (k_d 1e4..1e8 N/m, b_d 10..1000, k_e 50..1e5, delay
+0..3 ms, lag 0..2 ms, 3 s Drake runs; scratch sweep): 44 of the 86 with ω_n T_d >= 1
+diverged, lost contact or settled off f_d, against 1 of the 22 below 1. The check does not
+refuse these, since 42 of the 86 ran well, among them the tuned Seraji1997 on the matrix's
+lag_10ms_noise_0.1 (ω_n T_d = 1.68). It names them in a note instead.
 """
 
 from __future__ import annotations
@@ -17,9 +29,13 @@ import numpy as np
 
 from avic_drake.control.controller_loops import register_loops
 from avic_drake.control.duan import DuanAdaptiveImpedance
+from avic_drake.control.gain_schedule import loop_dead_time
 from avic_drake.control.jung import JungAdaptiveReference
 from avic_drake.control.sampled_loop import DiscreteController, ModeLoop, impedance_zoh
 from avic_drake.control.seraji import SerajiIndirectAdaptive, seraji_impedance_matrices
+
+#: ω_n T_d at or above which Seraji's servo outruns its loop dead time (module docstring).
+SERAJI_SERVO_LIMIT = 1.0
 
 #: Mode names in the margins table and in the one-line failure.
 DUAN_MODE = "adaptive-damping"
@@ -72,6 +88,31 @@ def seraji_controller(config: SerajiIndirectAdaptive, period: float) -> Discrete
     """
     phi, gamma = seraji_impedance_matrices(config, period)
     return DiscreteController(phi, -gamma, np.array([1.0, 0.0]))
+
+
+def seraji_servo_note(
+    config: SerajiIndirectAdaptive,
+    period: float,
+    *,
+    delay: float = 0.0,
+    lag_time_constant: float = 0.0,
+    stiffness: float,
+) -> str | None:
+    """A note when Seraji's servo outruns the loop dead time on the stiffest k_e checked
+    (ω_n T_d >= SERAJI_SERVO_LIMIT, module docstring); None otherwise."""
+    imp = config.impedance
+    natural = float(np.sqrt((imp.stiffness + stiffness) / imp.mass))
+    dead_time = loop_dead_time(period, delay, lag_time_constant)
+    if natural * dead_time < SERAJI_SERVO_LIMIT:
+        return None
+    return (
+        f"{config.name}: omega_n T_d = {natural * dead_time:.3g} >= {SERAJI_SERVO_LIMIT:g} "
+        f"(omega_n = sqrt((k_d + k_e) / m_d) = {natural:.4g} rad/s at k_e = {stiffness:.4g} "
+        f"N/m, T_d = {dead_time:.4g} s): its first press from the prior k_e = "
+        f"{config.initial_stiffness:g} N/m ends before the sensor reports it, a transient "
+        "the frozen-estimate check does not cover (44 of 86 such random configurations "
+        "failed in simulation, 1 of 22 below; control/baseline_loops.py)"
+    )
 
 
 def duan_loops(config: DuanAdaptiveImpedance, period: float) -> list[ModeLoop]:
