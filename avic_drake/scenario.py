@@ -19,13 +19,19 @@ from pydrake.common.yaml import yaml_load_typed
 
 from avic_drake.bounds import check_delay_samples, check_run_cost
 from avic_drake.cell.config import TrimmingCell
+from avic_drake.control.baseline_loops import seraji_servo_note
 from avic_drake.control.config import (
     AdaptiveVariableImpedance,
     ConstantImpedance,
     ControllerConfig,
 )
 from avic_drake.control.fuzzy import FuzzyDampingInference
-from avic_drake.control.sampled_stability import StabilityMargin, analyze_controller, check_margins
+from avic_drake.control.sampled_stability import (
+    StabilityMargin,
+    analyze_controller,
+    check_margins,
+    stiffness_grid,
+)
 from avic_drake.control.seraji import SerajiIndirectAdaptive
 from avic_drake.errors import ConfigError
 from avic_drake.plants.reduced import ReducedEnvironment
@@ -97,9 +103,6 @@ class Scenario:
         """What the sampled check passes but does not cover, one line per controller
         (Seraji's first press: ``baseline_loops.seraji_servo_note``); printed by ``check``
         and, on stderr, by ``run``."""
-        from avic_drake.control.baseline_loops import seraji_servo_note
-        from avic_drake.control.sampled_stability import stiffness_grid
-
         stiffness_range, stiffnesses = self.environment.stability_stiffnesses()
         grid = stiffness_grid(
             None if stiffness_range is None else tuple(stiffness_range), tuple(stiffnesses)
