@@ -240,15 +240,16 @@ def pole_decay_and_damping(pole: complex, period: float) -> tuple[float, float]:
 
 
 def ringing_pole(poles: Iterable[complex], period: float) -> complex | None:
-    """The least-decaying pole that rings: oscillatory (Im z != 0, or z < 0: it alternates
-    every sample), ζ < RINGING_DAMPING_RATIO and decay < RINGING_DECAY_RATE; else None."""
+    """The least-decaying stable pole that rings: oscillatory (Im z != 0, or z < 0: it
+    alternates every sample), ζ < RINGING_DAMPING_RATIO and 0 < decay <
+    RINGING_DECAY_RATE; else None (a growing pole is the instability, not ringing)."""
     worst = None
     for z in poles:
         z = complex(z)
         if abs(z) == 0 or (abs(z.imag) <= 1e-12 * abs(z) and z.real > 0):
             continue
         decay, zeta = pole_decay_and_damping(z, period)
-        rings = zeta < RINGING_DAMPING_RATIO and decay < RINGING_DECAY_RATE
+        rings = zeta < RINGING_DAMPING_RATIO and 0.0 < decay < RINGING_DECAY_RATE
         if rings and (worst is None or decay < worst[0]):
             worst = (decay, z if z.imag >= 0 else z.conjugate())
     return None if worst is None else worst[1]
