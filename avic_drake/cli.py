@@ -102,7 +102,7 @@ def check(
         f"({loops} controller modes, {len({m.stiffness for m in margins})} stiffnesses); "
         + ("stable" if not failing else "REFUSED")
     )
-    for note in loaded.stability_notes():
+    for note in loaded.notes():
         print(f"note: {note}")
     loaded.validate()
 
@@ -284,7 +284,7 @@ def run(
         sets.insert(0, f"duration={duration!r}")
     if sets or override_yaml:
         loaded = apply_overrides(loaded, sets=sets, yaml_texts=override_yaml or [])
-    for note in loaded.stability_notes():
+    for note in loaded.notes():
         print(f"avic-drake: note: {note}", file=sys.stderr)
     output = output or pathlib.Path("runs") / name
     # The folder is checked and locked before anything is simulated; its files appear

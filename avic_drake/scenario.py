@@ -91,7 +91,7 @@ class Scenario:
         margins = []
         for controller in self.controllers:
             margins += _controller_margins(
-                controller,
+                self.environment.resolve_controller(controller),
                 self.environment.control_period,
                 self.sensor,
                 None if stiffness_range is None else tuple(stiffness_range),
@@ -99,15 +99,16 @@ class Scenario:
             )
         return margins
 
-    def stability_notes(self) -> list[str]:
-        """What the sampled check passes but does not cover, one line per controller
-        (Seraji's first press: ``baseline_loops.seraji_servo_note``); printed by ``check``
-        and, on stderr, by ``run``."""
+    def notes(self) -> list[str]:
+        """What loads but deserves a word, one line each; printed by ``check`` and, on
+        stderr, by ``run``: a force filter window that leaves the cell's tooth-passing
+        ripple in (``TrimmingCell.filter_notes``), and what the sampled check passes but
+        does not cover (Seraji's first press: ``baseline_loops.seraji_servo_note``)."""
         stiffness_range, stiffnesses = self.environment.stability_stiffnesses()
         grid = stiffness_grid(
             None if stiffness_range is None else tuple(stiffness_range), tuple(stiffnesses)
         )
-        notes = []
+        notes = self.environment.filter_notes(self.controllers)
         for controller in self.controllers:
             if isinstance(controller, SerajiIndirectAdaptive):
                 note = seraji_servo_note(

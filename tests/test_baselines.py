@@ -414,7 +414,7 @@ def test_seraji_servo_that_outruns_the_dead_time_passes_the_check_with_a_note() 
     sensor = SensorParams(delay=1e-3, lag_time_constant=2e-3)
     scenario = Scenario(duration=0.3, environment=environment, sensor=sensor, controllers=[seraji])
     scenario.validate()  # the check passes
-    (note,) = scenario.stability_notes()
+    (note,) = scenario.notes()
     assert note.startswith("Seraji1997: omega_n T_d = 12.4 >= 1")
     run = simulate_controller(scenario, seraji)
     assert run.columns["contact_force"].max() > 100.0
@@ -426,6 +426,6 @@ def test_seraji_servo_that_outruns_the_dead_time_passes_the_check_with_a_note() 
         seraji, impedance=SerajiImpedanceParams(mass=1.0, damping=400.0, stiffness=21147.0)
     )
     ideal = dataclasses.replace(scenario, sensor=SensorParams(), controllers=[tuned])
-    assert ideal.stability_notes() == []
+    assert ideal.notes() == []
     lagged = dataclasses.replace(ideal, sensor=SensorParams(lag_time_constant=0.01))
-    assert "omega_n T_d = 2.27" in lagged.stability_notes()[0]
+    assert "omega_n T_d = 2.27" in lagged.notes()[0]

@@ -35,6 +35,7 @@ from avic_drake.control.sampled_loop import impedance_controller
 from avic_drake.control.sampled_stability import SampledStabilityError, check_controller
 from avic_drake.control.stiffness_estimator import StiffnessEstimatorParams
 from avic_drake.control.switching import SwitchParams
+from avic_drake.errors import ConfigError
 from avic_drake.plants.reduced import ReducedEnvironment
 from avic_drake.scenario import Scenario, load_scenario
 from avic_drake.schedule import Schedule
@@ -52,9 +53,12 @@ PAPER_EPSILON = 0.8
 
 
 def _cell_avic() -> AdaptiveVariableImpedance:
-    """The AVIC of trimming_cell_heavy_cut.yaml (robust schedule + the cell's two fields)."""
+    """The AVIC of trimming_cell_heavy_cut.yaml (robust schedule + the cell's two fields),
+    its automatic force filter resolved by the cell: 20 samples at the cut's 50 Hz."""
     _, scenario = load_scenario("trimming_cell_heavy_cut")
     (avic,) = [c for c in scenario.controllers if c.name == "AVIC"]
+    assert avic.force_filter_window == 0
+    avic = scenario.environment.resolve_controller(avic)
     assert avic.schedule and avic.force_filter_window == 20
     assert avic.robust.pi_damping_fraction == 1.0
     assert avic.estimator == CELL_ESTIMATOR
@@ -134,7 +138,7 @@ def test_filter_window_sets_dead_time_latency_and_is_validated() -> None:
     plain = dataclasses.replace(avic, force_filter_window=1)
     assert avic.dead_time(1e-3) - plain.dead_time(1e-3) == pytest.approx(9.5e-3)
     assert avic.resolved_estimator(1e-3).latency - plain.resolved_estimator(1e-3).latency == 10
-    for bad in (0, 1001, 2.5, True):
+    for bad in (-1, 1001, 2.5, True):
         with pytest.raises(ControllerConfigError, match="AVIC.force_filter_window"):
             dataclasses.replace(avic, force_filter_window=bad).validate()
     with pytest.raises(BatchError, match="force_filter_window"):
@@ -293,3 +297,74 @@ def test_trimming_cell_acceptance_with_the_same_avic() -> None:
     acceptance. IC's overshoots 3.16 / 0.02 N (README trimming-cell table, 5 s holds)."""
     holds = _run_cell("trimming_cell", _cell_avic(), (1.0, 2.5))
     _assert_acceptance(holds, ic_overshoot=[3.16, 0.02])
+
+
+def test_tooth_window_nulls_the_tooth_passing_ripple_and_its_harmonics() -> None:
+    """``force_filter_window: 0`` (automatic): whole ripple periods in the window, the fewest
+    that leave at most TOOTH_GAIN_TOLERANCE of the ripple; 1 where no window can help."""
+    from avic_drake.control.ripple_filter import TOOTH_GAIN_TOLERANCE, tooth_window
+
+    assert tooth_window(50.0, 1e-3) == 20  # the heavy cut: 3000 rpm, one tooth
+    assert tooth_window(40.0, 1e-3) == 25  # 2400 rpm: 20 samples would pass 23 %
+    assert tooth_window(400.0, 1e-3) == 5  # trimming_cell: 12000 rpm, two teeth
+    assert tooth_window(1000.0, 1e-3) == 1  # aliases to a constant force
+    assert tooth_window(0.0, 1e-3) == 1
+    assert tooth_window(1999.6, 1e-3) == 1  # aliases to 0.4 Hz: no window up to 0.1 s
+    rng = np.random.default_rng(3)
+    for frequency in rng.uniform(5.0, 2000.0, 200):
+        window = tooth_window(frequency, 1e-3)
+        gain = moving_average_gain(window, 1e-3, frequency)
+        alias = abs(frequency * 1e-3 - round(frequency * 1e-3))  # cycles per sample
+        if alias > 1.0 / 100:  # a ripple period of at most 100 samples: filtered
+            assert window > 1 and window * alias <= 4.5, (frequency, window)
+            if gain > TOOTH_GAIN_TOLERANCE:  # then no window up to 4 periods is within it
+                span = np.arange(2, min(100, int(4.5 / alias)) + 1)
+                gains = [moving_average_gain(w, 1e-3, frequency) for w in span]
+                assert min(gains) > TOOTH_GAIN_TOLERANCE, (frequency, window)
+        else:
+            assert window == 1 or window * alias <= 4.5, (frequency, window)
+        if gain <= 1e-9:  # a whole number of periods: every harmonic is gone too
+            harmonics = frequency * np.arange(2, 6)
+            assert np.all(moving_average_gain(window, 1e-3, harmonics) < 1e-9)
+
+
+def test_automatic_window_is_resolved_by_the_cell_and_refused_elsewhere() -> None:
+    from avic_drake.scenario import apply_overrides
+
+    _, heavy = load_scenario("trimming_cell_heavy_cut")
+    (avic,) = [c for c in heavy.controllers if c.name == "AVIC"]
+    slower = apply_overrides(heavy, sets=["environment.milling.spindle_speed=2400.0"])
+    assert slower.environment.resolve_controller(avic).force_filter_window == 25
+    # The check sees the resolved filter: its dead time holds 12 ms of group delay at 2400 rpm.
+    assert max(m.stiffness for m in slower.stability_margins()) == 1e4
+    with pytest.raises(ConfigError, match=r"force_filter_window = 0 \(automatic\).*milling"):
+        apply_overrides(heavy, sets=["environment.milling.enabled=false"])
+    _, reduced = load_scenario("paper_6_1")
+    with pytest.raises(ConfigError, match=r"AVIC.force_filter_window = 0 .*reduced plant"):
+        apply_overrides(reduced, sets=["controllers[1].force_filter_window=0"])
+    # An explicit window that misses the tooth-passing frequency loads, with a note.
+    mistuned = apply_overrides(slower, sets=["controllers[1].force_filter_window=20"])
+    (note,) = mistuned.notes()
+    assert note == (
+        "AVIC: force_filter_window = 20 samples passes 23 % of the 40 Hz tooth-passing "
+        "ripple; 0 (automatic) gives 25 samples"
+    )
+    assert heavy.notes() == []
+
+
+@pytest.mark.slow
+def test_heavy_cut_at_another_spindle_speed_meets_the_acceptance() -> None:
+    """trimming_cell_heavy_cut at 2400 rpm (40 Hz): with the window fixed at 20 samples the
+    ripple leaks into the loop and point 2's steady-state error is 2.77 % (IC: 1.45 %); the
+    automatic window (25) meets the acceptance. IC's overshoots on this cut: 3.39 / 0.11 N
+    (scratch cellvar.py, the same 5 s holds)."""
+    from avic_drake.scenario import apply_overrides
+
+    _, scenario = load_scenario("trimming_cell_heavy_cut")
+    scenario = apply_overrides(scenario, sets=["environment.milling.spindle_speed=2400.0"])
+    scenario.environment.visualization.record = False
+    (avic,) = [c for c in scenario.controllers if c.name == "AVIC"]
+    run = simulate_controller(scenario, avic, duration=3.17 + 5.0 + 3.33 + 5.0 + 0.3)
+    assert [h.complete for h in run.holds] == [True, True]
+    holds = [_hold_numbers(run, h) for h in run.holds]
+    _assert_acceptance(holds, ic_overshoot=[3.39, 0.11])

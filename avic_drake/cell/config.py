@@ -21,6 +21,13 @@ from avic_drake.cell.names import (
 )
 from avic_drake.cell.panel_push import PanelPush
 from avic_drake.cell.sequencing import SupervisorParams
+from avic_drake.control.ripple_filter import (
+    AUTO_WINDOW,
+    TOOTH_GAIN_TOLERANCE,
+    TOOTH_MAX_SPAN,
+    moving_average_gain,
+    tooth_window,
+)
 from avic_drake.control.sampled_stability import DEFAULT_STIFFNESS_RANGE
 from avic_drake.errors import ConfigError
 from avic_drake.validation import (
@@ -214,12 +221,66 @@ class TrimmingCell:
                     "in a TrimmingCell (it bounds the re-approach speed), "
                     f"got {controller.impedance.max_velocity}"
                 )
+            self.resolve_controller(controller)
+
+    def resolve_controller(self, controller):
+        """``controller`` with an automatic ``force_filter_window`` (0) replaced by the
+        window of the milling's tooth-passing frequency (``ripple_filter.tooth_window``);
+        any other controller as it is. CellConfigError if 0 is asked with milling off."""
+        if getattr(controller, "force_filter_window", None) != AUTO_WINDOW:
+            return controller
+        if not self.milling.enabled:
+            raise CellConfigError(
+                f"controllers: {controller.name}.force_filter_window = 0 (automatic) follows "
+                "the tooth-passing frequency of the milling, and milling.enabled is false; "
+                "give the window in samples (1 = no filter)"
+            )
+        window = tooth_window(self.milling.tooth_passing_frequency, self.control_period)
+        return dataclasses.replace(controller, force_filter_window=window)
+
+    def filter_notes(self, controllers: list) -> list[str]:
+        """One line per controller whose force filter (explicit, or the automatic one
+        resolved) leaves more than TOOTH_GAIN_TOLERANCE of the tooth-passing ripple in,
+        with milling on; a window of 1 (no filter) is the user's choice and has none."""
+        if not self.milling.enabled:
+            return []
+        frequency = self.milling.tooth_passing_frequency
+        period = self.control_period
+        best = tooth_window(frequency, period)
+        notes = []
+        for controller in controllers:
+            window = getattr(controller, "force_filter_window", 1)
+            if window == 1:
+                continue
+            used = best if window == AUTO_WINDOW else window
+            gain = float(moving_average_gain(used, period, frequency))
+            if gain <= TOOTH_GAIN_TOLERANCE:
+                continue
+            if window == AUTO_WINDOW:
+                notes.append(
+                    f"{controller.name}: force_filter_window = 0 (automatic): no moving "
+                    f"average up to {TOOTH_MAX_SPAN:g} s removes the {frequency:.4g} Hz "
+                    f"tooth-passing ripple at T = {period:g} s (window {used} passes "
+                    f"{100 * gain:.0f} %)"
+                )
+            else:
+                notes.append(
+                    f"{controller.name}: force_filter_window = {window} samples passes "
+                    f"{100 * gain:.0f} % of the {frequency:.4g} Hz tooth-passing ripple; "
+                    f"0 (automatic) gives {best} samples"
+                )
+        return notes
 
     def MakeSimulation(self, *, sensor, controller, meshcat=None) -> "EnvironmentHandle":
         """The cell diagram around ``controller`` (see avic_drake.cell.builder)."""
         from avic_drake.cell.builder import MakeTrimmingCell
 
-        return MakeTrimmingCell(cell=self, sensor=sensor, controller=controller, meshcat=meshcat)
+        return MakeTrimmingCell(
+            cell=self,
+            sensor=sensor,
+            controller=self.resolve_controller(controller),
+            meshcat=meshcat,
+        )
 
     def validate(self, prefix: str = "environment") -> None:
         """Raise CellConfigError naming the first field that breaks its rule."""

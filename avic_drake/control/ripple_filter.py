@@ -30,17 +30,30 @@ import numpy as np
 from avic_drake.control.sampled_loop import DiscreteController
 
 __all__ = [
+    "AUTO_WINDOW",
     "MAX_WINDOW",
+    "TOOTH_GAIN_TOLERANCE",
+    "TOOTH_MAX_SPAN",
     "group_delay",
     "moving_average",
     "moving_average_controller",
     "moving_average_gain",
     "prefiltered",
     "shift_history",
+    "tooth_window",
 ]
 
 #: Longest window accepted [samples] (1 s at 1 kHz).
 MAX_WINDOW = 1000
+#: ``force_filter_window`` value meaning "the tooth-passing window of the cell's milling"
+#: (:func:`tooth_window`, resolved by ``TrimmingCell.resolve_controller``).
+AUTO_WINDOW = 0
+#: A window passes at most this fraction of the tooth-passing ripple (-26 dB) [-].
+TOOTH_GAIN_TOLERANCE = 0.05
+#: The automatic window spans at most this many tooth-passing periods.
+TOOTH_MAX_PERIODS = 4
+#: ... and at most this long [s]: its group delay, half of it, joins the loop dead time.
+TOOTH_MAX_SPAN = 0.1
 
 
 def moving_average(history: np.ndarray, sample: float) -> float:
@@ -56,8 +69,8 @@ def shift_history(history: np.ndarray, sample: float) -> np.ndarray:
 
 
 def group_delay(window: int, period: float) -> float:
-    """(W - 1) T / 2 [s]: the delay of the moving average at low frequency."""
-    return 0.5 * (int(window) - 1) * period
+    """(W - 1) T / 2 [s]: the delay of the moving average at low frequency (0 for W <= 1)."""
+    return 0.5 * max(int(window) - 1, 0) * period
 
 
 def moving_average_gain(window: int, period: float, frequency) -> np.ndarray:
@@ -69,6 +82,36 @@ def moving_average_gain(window: int, period: float, frequency) -> np.ndarray:
     with np.errstate(invalid="ignore", divide="ignore"):
         gain = np.where(np.abs(den) < 1e-15, 1.0, np.abs(num / np.where(den == 0, 1.0, den)))
     return gain
+
+
+def tooth_window(frequency: float, period: float) -> int:
+    """The moving-average window for a ripple at ``frequency`` [Hz] sampled every ``period``
+    [s]: W = round(k / a) samples for the fewest ripple periods k = 1, 2, ... (at most
+    TOOTH_MAX_PERIODS) whose gain at the ripple is at most TOOTH_GAIN_TOLERANCE, with a the
+    ripple's cycles per sample after aliasing. W T a whole number of periods removes every
+    harmonic too: 20 at 50 Hz and 1 kHz, 25 at 40 Hz, 5 at 400 Hz (two periods), 7 at
+    150 Hz (4.9 % left; three periods, 20, would leave none). If no k is within the
+    tolerance, the k of least gain. Windows longer than TOOTH_MAX_SPAN are not used. 1 (no
+    filter) where no window can help: f <= 0, f T a whole number (the ripple aliases to a
+    constant force), or a ripple period (after aliasing) longer than TOOTH_MAX_SPAN."""
+    f, t = float(frequency), float(period)
+    cycles = f * t
+    alias = abs(cycles - round(cycles))
+    if not (f > 0 and t > 0) or alias < 1e-9:
+        return 1
+    longest = min(MAX_WINDOW, int(TOOTH_MAX_SPAN / t + 1e-9))
+    windows = []
+    for k in range(1, TOOTH_MAX_PERIODS + 1):
+        w = max(2, round(k / alias))
+        if w <= longest and w not in windows:
+            windows.append(w)
+    if not windows:
+        return 1
+    gains = [float(moving_average_gain(w, t, f)) for w in windows]
+    for w, gain in zip(windows, gains, strict=True):
+        if gain <= TOOTH_GAIN_TOLERANCE:
+            return w
+    return windows[int(np.argmin(gains))]
 
 
 def moving_average_controller(window: int) -> DiscreteController:

@@ -22,6 +22,7 @@ from pydrake.systems.primitives import ConstantVectorSource
 from avic_drake.control import _array as xp
 from avic_drake.control._array import Real
 from avic_drake.control.config import ControllerConfig
+from avic_drake.control.ripple_filter import AUTO_WINDOW
 from avic_drake.environment import ElementHandle, EnvironmentHandle
 from avic_drake.recording import AddSignalLogger, SignalLog
 from avic_drake.schedule import Schedule, ScheduleError
@@ -107,7 +108,24 @@ class ReducedEnvironment:
         return sorted(t for t in times if t < duration)
 
     def check_controllers(self, controllers: list) -> None:
-        """Every controller config runs on the reduced plant."""
+        """Every controller config runs on the reduced plant, but an automatic force filter
+        (``force_filter_window: 0`` follows a milling cell's tooth-passing frequency)."""
+        for controller in controllers:
+            self.resolve_controller(controller)
+
+    def resolve_controller(self, controller):
+        """``controller`` itself; ScheduleError for an automatic force filter window."""
+        if getattr(controller, "force_filter_window", None) == AUTO_WINDOW:
+            raise ScheduleError(
+                f"controllers: {controller.name}.force_filter_window = 0 (automatic) follows "
+                "the tooth-passing frequency of a TrimmingCell's milling; the reduced plant "
+                "has none: give the window in samples (1 = no filter)"
+            )
+        return controller
+
+    def filter_notes(self, controllers: list) -> list[str]:
+        """None: the reduced plant has no cutting-force ripple."""
+        return []
 
     def stability_stiffnesses(self) -> tuple[tuple[float, float] | None, list[float]]:
         """(range, exact k_e values) the sampled-loop check covers: every k_e the stiffness

@@ -44,7 +44,9 @@ controllers:
     # The robust schedule (schedule: true, ε = max(0.16 f_d, 4 σ̂), hysteresis, 50-sample
     # dwell) plus the cell's force filter and PI damping floor (README).
     impedance: {mass: 1.0, damping: 400.0, max_velocity: 0.05}
-    force_filter_window: 20
+    # 0: the moving average spans the cut's tooth-passing period (20 samples at 50 Hz; it
+    # follows milling.spindle_speed and number_of_teeth, ripple_filter.tooth_window).
+    force_filter_window: 0
     robust: {pi_damping_fraction: 1.0}
     # The estimator as measured for the cell (README): iteration 4's identified PI mode and
     # level fit are off (behind a 50 mm/s clamp the fast P loop only saturates), and the
