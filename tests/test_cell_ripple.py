@@ -300,13 +300,15 @@ def test_trimming_cell_acceptance_with_the_same_avic() -> None:
 
 
 def test_tooth_window_nulls_the_tooth_passing_ripple_and_its_harmonics() -> None:
-    """``force_filter_window: 0`` (automatic): whole ripple periods in the window, the fewest
-    that leave at most TOOTH_GAIN_TOLERANCE of the ripple; 1 where no window can help."""
+    """``force_filter_window: 0`` (automatic): whole ripple periods in a window of at least
+    20 ms, the fewest that leave at most TOOTH_GAIN_TOLERANCE of the ripple; 1 where no
+    window up to 0.1 s can help."""
     from avic_drake.control.ripple_filter import TOOTH_GAIN_TOLERANCE, tooth_window
 
     assert tooth_window(50.0, 1e-3) == 20  # the heavy cut: 3000 rpm, one tooth
     assert tooth_window(40.0, 1e-3) == 25  # 2400 rpm: 20 samples would pass 23 %
-    assert tooth_window(400.0, 1e-3) == 5  # trimming_cell: 12000 rpm, two teeth
+    assert tooth_window(400.0, 1e-3) == 20  # trimming_cell: 12000 rpm, two teeth
+    assert tooth_window(400.0, 5e-4) == 40  # the same 20 ms at 2 kHz
     assert tooth_window(1000.0, 1e-3) == 1  # aliases to a constant force
     assert tooth_window(0.0, 1e-3) == 1
     assert tooth_window(1999.6, 1e-3) == 1  # aliases to 0.4 Hz: no window up to 0.1 s
@@ -315,14 +317,14 @@ def test_tooth_window_nulls_the_tooth_passing_ripple_and_its_harmonics() -> None
         window = tooth_window(frequency, 1e-3)
         gain = moving_average_gain(window, 1e-3, frequency)
         alias = abs(frequency * 1e-3 - round(frequency * 1e-3))  # cycles per sample
-        if alias > 1.0 / 100:  # a ripple period of at most 100 samples: filtered
-            assert window > 1 and window * alias <= 4.5, (frequency, window)
-            if gain > TOOTH_GAIN_TOLERANCE:  # then no window up to 4 periods is within it
-                span = np.arange(2, min(100, int(4.5 / alias)) + 1)
+        if window > 1:
+            assert 20 <= window <= 100, (frequency, window)
+        if alias > 1.0 / 25:  # four periods fit in 100 samples after the first 20
+            assert window > 1, frequency
+            if gain > TOOTH_GAIN_TOLERANCE:  # then no window over those periods is within it
+                span = np.arange(20, min(100, int(20 + 4.5 / alias)) + 1)
                 gains = [moving_average_gain(w, 1e-3, frequency) for w in span]
                 assert min(gains) > TOOTH_GAIN_TOLERANCE, (frequency, window)
-        else:
-            assert window == 1 or window * alias <= 4.5, (frequency, window)
         if gain <= 1e-9:  # a whole number of periods: every harmonic is gone too
             harmonics = frequency * np.arange(2, 6)
             assert np.all(moving_average_gain(window, 1e-3, harmonics) < 1e-9)

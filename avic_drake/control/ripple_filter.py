@@ -34,6 +34,7 @@ __all__ = [
     "MAX_WINDOW",
     "TOOTH_GAIN_TOLERANCE",
     "TOOTH_MAX_SPAN",
+    "TOOTH_MIN_SPAN",
     "group_delay",
     "moving_average",
     "moving_average_controller",
@@ -50,7 +51,9 @@ MAX_WINDOW = 1000
 AUTO_WINDOW = 0
 #: A window passes at most this fraction of the tooth-passing ripple (-26 dB) [-].
 TOOTH_GAIN_TOLERANCE = 0.05
-#: The automatic window spans at most this many tooth-passing periods.
+#: The automatic window spans at least this long [s] (tooth_window: the cell's dynamics).
+TOOTH_MIN_SPAN = 0.02
+#: Whole-period candidates the automatic window tries, from the first that spans that.
 TOOTH_MAX_PERIODS = 4
 #: ... and at most this long [s]: its group delay, half of it, joins the loop dead time.
 TOOTH_MAX_SPAN = 0.1
@@ -85,23 +88,30 @@ def moving_average_gain(window: int, period: float, frequency) -> np.ndarray:
 
 
 def tooth_window(frequency: float, period: float) -> int:
-    """The moving-average window for a ripple at ``frequency`` [Hz] sampled every ``period``
-    [s]: W = round(k / a) samples for the fewest ripple periods k = 1, 2, ... (at most
-    TOOTH_MAX_PERIODS) whose gain at the ripple is at most TOOTH_GAIN_TOLERANCE, with a the
-    ripple's cycles per sample after aliasing. W T a whole number of periods removes every
-    harmonic too: 20 at 50 Hz and 1 kHz, 25 at 40 Hz, 5 at 400 Hz (two periods), 7 at
-    150 Hz (4.9 % left; three periods, 20, would leave none). If no k is within the
-    tolerance, the k of least gain. Windows longer than TOOTH_MAX_SPAN are not used. 1 (no
-    filter) where no window can help: f <= 0, f T a whole number (the ripple aliases to a
-    constant force), or a ripple period (after aliasing) longer than TOOTH_MAX_SPAN."""
+    """The moving-average window for a tooth-passing ripple at ``frequency`` [Hz] sampled
+    every ``period`` [s]: W = round(k / a) samples, a the ripple's cycles per sample after
+    aliasing, for the fewest whole ripple periods k that span at least TOOTH_MIN_SPAN and
+    leave at most TOOTH_GAIN_TOLERANCE of the ripple (W T a whole number of periods removes
+    every harmonic too). At 1 kHz: 20 at 50 Hz (one period), 25 at 40 Hz, 20 at 400 Hz
+    (eight), 20 at 150 Hz (three). Of TOOTH_MAX_PERIODS candidates, if none is within the
+    tolerance, the one of least gain; none longer than TOOTH_MAX_SPAN. 1 (no filter) where
+    no window can help: f <= 0, f T a whole number (the ripple aliases to a constant
+    force), or no candidate up to TOOTH_MAX_SPAN.
+
+    Why a minimum span: the window is also the low-pass that keeps the cell AVIC's loop
+    below the cell's own dynamics (robot inner loop, panel), which the sampled check does
+    not model. On trimming_cell's 400 Hz cut the shortest null, 5 samples, let the loop
+    excite a 68 Hz mode at point 2 (3.05 N peak-to-peak against 0.36 N with 20 samples).
+    """
     f, t = float(frequency), float(period)
     cycles = f * t
     alias = abs(cycles - round(cycles))
     if not (f > 0 and t > 0) or alias < 1e-9:
         return 1
     longest = min(MAX_WINDOW, int(TOOTH_MAX_SPAN / t + 1e-9))
+    first = max(1, math.ceil(TOOTH_MIN_SPAN / t * alias - 1e-9))
     windows = []
-    for k in range(1, TOOTH_MAX_PERIODS + 1):
+    for k in range(first, first + TOOTH_MAX_PERIODS):
         w = max(2, round(k / alias))
         if w <= longest and w not in windows:
             windows.append(w)
