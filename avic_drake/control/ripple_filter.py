@@ -33,6 +33,7 @@ __all__ = [
     "AUTO_WINDOW",
     "MAX_WINDOW",
     "TOOTH_GAIN_TOLERANCE",
+    "TOOTH_MAX_PERIODS",
     "TOOTH_MAX_SPAN",
     "TOOTH_MIN_SPAN",
     "group_delay",
