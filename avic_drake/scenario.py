@@ -87,27 +87,29 @@ class Scenario:
         """Sampled-loop margins of every controller, mode and k_e (``avic-drake check``):
         this scenario's sensor, the environment's control period and the stiffnesses it
         declares (``environment.stability_stiffnesses()``)."""
-        stiffness_range, stiffnesses = self.environment.stability_stiffnesses()
+        stiffness_range, stiffnesses = self._checked_stiffnesses()
         margins = []
         for controller in self.controllers:
             margins += _controller_margins(
                 self.environment.resolve_controller(controller),
                 self.environment.control_period,
                 self.sensor,
-                None if stiffness_range is None else tuple(stiffness_range),
-                tuple(stiffnesses),
+                stiffness_range,
+                stiffnesses,
             )
         return margins
+
+    def _checked_stiffnesses(self) -> tuple[tuple[float, float] | None, tuple[float, ...]]:
+        """(range or None, exact k_e values) the check covers, as hashable tuples."""
+        stiffness_range, stiffnesses = self.environment.stability_stiffnesses()
+        return (None if stiffness_range is None else tuple(stiffness_range)), tuple(stiffnesses)
 
     def notes(self) -> list[str]:
         """What loads but deserves a word, one line each; printed by ``check`` and, on
         stderr, by ``run``: a force filter window that leaves the cell's tooth-passing
         ripple in (``TrimmingCell.filter_notes``), and what the sampled check passes but
         does not cover (Seraji's first press: ``baseline_loops.seraji_servo_note``)."""
-        stiffness_range, stiffnesses = self.environment.stability_stiffnesses()
-        grid = stiffness_grid(
-            None if stiffness_range is None else tuple(stiffness_range), tuple(stiffnesses)
-        )
+        grid = stiffness_grid(*self._checked_stiffnesses())
         notes = self.environment.filter_notes(self.controllers)
         for controller in self.controllers:
             if isinstance(controller, SerajiIndirectAdaptive):

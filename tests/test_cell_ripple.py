@@ -337,6 +337,9 @@ def test_automatic_window_is_resolved_by_the_cell_and_refused_elsewhere() -> Non
     (avic,) = [c for c in heavy.controllers if c.name == "AVIC"]
     slower = apply_overrides(heavy, sets=["environment.milling.spindle_speed=2400.0"])
     assert slower.environment.resolve_controller(avic).force_filter_window == 25
+    # Unresolved, the config builds neither loops nor systems.
+    with pytest.raises(ValueError, match=r"0 \(automatic\) is resolved by the environment"):
+        check_controller(avic, stiffness_range=(200.0, 1e4))
     # The check sees the resolved filter: its dead time holds 12 ms of group delay at 2400 rpm.
     assert max(m.stiffness for m in slower.stability_margins()) == 1e4
     with pytest.raises(ConfigError, match=r"force_filter_window = 0 \(automatic\).*milling"):

@@ -26,7 +26,7 @@ from avic_drake.control.gain_schedule import (
     scheduled_pi,
     scheduled_pi_damping,
 )
-from avic_drake.control.ripple_filter import AUTO_WINDOW, prefiltered
+from avic_drake.control.ripple_filter import prefiltered, require_resolved_window
 from avic_drake.control.sampled_loop import ModeLoop, impedance_controller, pi_controller
 from avic_drake.control.stiffness_estimator import bounded_relative_error
 from avic_drake.systems.sensor import SensorParams
@@ -187,12 +187,7 @@ def _identified_loops(config, gain_args: dict, pi_imp) -> list[ModeLoop]:
 
 def _with_force_filter(config: AdaptiveVariableImpedance, loops: list[ModeLoop]) -> list[ModeLoop]:
     """Each loop acting on the moving average of the force (``force_filter_window``)."""
-    window = config.force_filter_window
-    if window == AUTO_WINDOW:
-        raise ValueError(
-            f"{config.name}.force_filter_window = 0 (automatic) is resolved by the "
-            "environment (TrimmingCell.resolve_controller) before its loops are built"
-        )
+    window = require_resolved_window(config)
     if window <= 1:
         return loops
     return [dataclasses.replace(m, controller=prefiltered(m.controller, window)) for m in loops]

@@ -41,6 +41,7 @@ __all__ = [
     "moving_average_controller",
     "moving_average_gain",
     "prefiltered",
+    "require_resolved_window",
     "shift_history",
     "tooth_window",
 ]
@@ -70,6 +71,19 @@ def shift_history(history: np.ndarray, sample: float) -> np.ndarray:
     if len(history) == 0:
         return np.asarray(history, dtype=float)
     return np.concatenate([[float(sample)], np.asarray(history, dtype=float)[:-1]])
+
+
+def require_resolved_window(config) -> int:
+    """``config.force_filter_window``; ValueError if it is still 0 (automatic), which the
+    environment resolves (``TrimmingCell.resolve_controller``) before loops or systems
+    are built from the config."""
+    window = getattr(config, "force_filter_window", 1)
+    if window == AUTO_WINDOW:
+        raise ValueError(
+            f"{config.name}.force_filter_window = 0 (automatic) is resolved by the "
+            "environment (TrimmingCell.resolve_controller) before loops or systems are built"
+        )
+    return window
 
 
 def group_delay(window: int, period: float) -> float:

@@ -213,10 +213,7 @@ class StabilityMargin:
     @property
     def damping_ratio(self) -> float:
         """ζ = -Re(s)/|s| of the dominant pole (1 for a real positive z or z = 0)."""
-        s = self.continuous_pole
-        if not math.isfinite(s.real):
-            return 1.0
-        return -s.real / abs(s) if abs(s) > 0 else 0.0
+        return pole_decay_and_damping(self.dominant_pole, self.period)[1]
 
     @property
     def ringing(self) -> bool:

@@ -11,7 +11,7 @@ from avic_drake.control.config import (
     ControllerConfig,
 )
 from avic_drake.control.errors import ControllerConfigError
-from avic_drake.control.ripple_filter import AUTO_WINDOW
+from avic_drake.control.ripple_filter import require_resolved_window
 from avic_drake.control.switching import Mode
 from avic_drake.systems.baselines import BASELINE_CONFIGS, MakeBaselineController
 from avic_drake.systems.force_error import ForceErrorEstimator
@@ -68,12 +68,7 @@ def MakeForceController(
     adaptive = isinstance(config, AdaptiveVariableImpedance)
     law_impedance = config.law_impedance() if adaptive else config.impedance
     impedance = builder.AddNamedSystem("impedance_law", ImpedanceLaw(law_impedance, period=period))
-    window = getattr(config, "force_filter_window", 1)
-    if window == AUTO_WINDOW:
-        raise ValueError(
-            f"{config.name}.force_filter_window = 0 (automatic) is resolved by the "
-            "environment (TrimmingCell.resolve_controller) before the controller is built"
-        )
+    window = require_resolved_window(config)
     if window > 1:
         # AVIC acts on the moving average of the measured force (control/ripple_filter.py).
         force_filter = builder.AddNamedSystem(
