@@ -114,6 +114,11 @@ def check_batch_controller(controller, where: str) -> None:
             f"{where}.force_filter_window ({controller.name!r}): the batch engine has no "
             "force filter; simulate it with simulate_controller (the Drake diagram)"
         )
+    if getattr(controller, "damp_reference_velocity", False):
+        raise BatchError(
+            f"{where}.damp_reference_velocity ({controller.name!r}): the batch engine's "
+            "reference does not move; simulate it with simulate_controller (the Drake diagram)"
+        )
     if not isinstance(controller, BATCH_CONTROLLERS):
         name = getattr(controller, "name", "?")
         raise BatchError(

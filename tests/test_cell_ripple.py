@@ -37,7 +37,7 @@ from avic_drake.control.stiffness_estimator import StiffnessEstimatorParams
 from avic_drake.control.switching import SwitchParams
 from avic_drake.errors import ConfigError
 from avic_drake.plants.reduced import ReducedEnvironment
-from avic_drake.scenario import Scenario, load_scenario
+from avic_drake.scenario import Scenario, apply_overrides, load_scenario
 from avic_drake.schedule import Schedule
 from avic_drake.simulation import simulate_controller
 from avic_drake.systems.ripple_filter import MovingAverageForceFilter
@@ -61,6 +61,7 @@ def _cell_avic() -> AdaptiveVariableImpedance:
     avic = scenario.environment.resolve_controller(avic)
     assert avic.schedule and avic.force_filter_window == 20
     assert avic.robust.pi_damping_fraction == 1.0
+    assert avic.robust.position_lag == 0.01 and avic.damp_reference_velocity
     assert avic.estimator == CELL_ESTIMATOR
     return avic
 
@@ -150,9 +151,11 @@ def test_robust_rules_and_estimator_load_from_yaml() -> None:
     modules' postponed annotations reached pydrake's YAML loader as strings)."""
     avic = yaml_load_typed(
         schema=AdaptiveVariableImpedance,
-        data="robust: {pi_damping_fraction: 1.0}\nestimator: {stiffness_range: [100, 2000]}",
+        data="robust: {pi_damping_fraction: 1.0, position_lag: 0.01}\n"
+        "estimator: {stiffness_range: [100, 2000]}\ndamp_reference_velocity: true",
     )
     assert avic.robust.pi_damping_fraction == 1.0
+    assert avic.robust.position_lag == 0.01 and avic.damp_reference_velocity
     assert avic.estimator.stiffness_range == [100.0, 2000.0]
     with pytest.raises(ControllerConfigError, match="robust.pi_damping_fraction"):
         RobustDefaults(pi_damping_fraction=-1.0).validate()
@@ -236,7 +239,7 @@ def test_batch_equals_the_diagram_through_the_clamp_and_the_held_integral() -> N
 # ----------------------------------------------------------------------------- the cell
 
 
-def _hold_numbers(run, hold) -> dict:
+def _hold_numbers(run, hold, f_d: float = F_D) -> dict:
     """Per hold: the project's metrics, mode switches, ripple of the second half and the
     overshoot of the tooth-period mean force (the transient without the ripple)."""
     c = run.columns
@@ -247,7 +250,7 @@ def _hold_numbers(run, hold) -> dict:
     mean_force = np.convolve(f, np.ones(20) / 20)[: len(f)]
     return {
         "overshoot": hold.overshoot,
-        "mean_overshoot": max(float(mean_force[window].max()) - F_D, 0.0),
+        "mean_overshoot": max(float(mean_force[window].max()) - f_d, 0.0),
         "ss_percent": hold.steady_state_error_percent,
         "rms_percent": hold.rms_error_second_half_percent,
         "switches": int(np.count_nonzero(np.diff(mode[window]))),
@@ -256,19 +259,41 @@ def _hold_numbers(run, hold) -> dict:
     }
 
 
-def _run_cell(name: str, avic: AdaptiveVariableImpedance, holds: tuple[float, float]):
-    """``name`` with the given hold durations [s], stopped 0.3 s after the second hold
-    (contact at point 1 at ~3.17 s, 3.33 s from leaving it to contact at point 2)."""
+def _run_cell(
+    name: str,
+    avic: AdaptiveVariableImpedance,
+    holds: tuple[float, float],
+    *,
+    sets: tuple[str, ...] = (),
+    f_d: float = F_D,
+):
+    """``name`` (with ``--set`` assignments ``sets``) with the given hold durations [s],
+    stopped 0.3 s after the second hold (contact at point 1 at ~3.17 s, 3.33 s from leaving
+    it to contact at point 2). Returns the per-hold numbers and the run."""
+
     _, scenario = load_scenario(name)
+    scenario = apply_overrides(scenario, sets=list(sets))
     scenario.environment.visualization.record = False
     for visit, hold in zip(scenario.environment.support_elements[0].visits, holds, strict=True):
         visit.hold_duration = hold
     run = simulate_controller(scenario, avic, duration=3.17 + holds[0] + 3.33 + holds[1] + 0.3)
     assert [h.complete for h in run.holds] == [True, True]
-    return [_hold_numbers(run, h) for h in run.holds]
+    return [_hold_numbers(run, h, f_d) for h in run.holds], run
 
 
-def _assert_acceptance(holds: list[dict], ic_overshoot: list[float]) -> None:
+def _pad_lag(run, window: float = 0.1) -> float:
+    """Time constant [s] of the one-pole fit x_p(k+1) - x_p(k) = α (x_c(k) - x_p(k)) of the
+    pad to the commanded position over the first ``window`` of the first hold."""
+    c = run.columns
+    t, x_c, x_p = c["time"], c["commanded_position"], c["pad_position"]
+    start = run.holds[0].segment.start
+    inside = ((t >= start) & (t < start + window))[:-1]
+    error, step = (x_c - x_p)[:-1][inside], np.diff(x_p)[inside]
+    alpha = float(np.dot(step, error) / np.dot(error, error))
+    return -float(t[1] - t[0]) / np.log(1.0 - alpha)
+
+
+def _assert_acceptance(holds: list[dict], ic_overshoot: list[float], f_d: float = F_D) -> None:
     for hold in holds:
         assert hold["ss_percent"] <= 2.0, hold
         assert hold["rms_percent"] <= 5.0, hold
@@ -277,7 +302,7 @@ def _assert_acceptance(holds: list[dict], ic_overshoot: list[float]) -> None:
     # over the holds), and per hold below IC's or, ripple aside, within the 2 % band.
     assert max(h["overshoot"] for h in holds) < max(ic_overshoot)
     for hold, ic in zip(holds, ic_overshoot, strict=True):
-        assert hold["overshoot"] < ic or hold["mean_overshoot"] <= 0.02 * F_D, hold
+        assert hold["overshoot"] < ic or hold["mean_overshoot"] <= 0.02 * f_d, hold
 
 
 @pytest.mark.slow
@@ -285,17 +310,24 @@ def test_heavy_cut_ripple_exceeds_epsilon_and_avic_meets_the_acceptance() -> Non
     """trimming_cell_heavy_cut as it is (5 s holds; the ripple grows as the cut moves away
     from the hinge, so the holds keep their times): the 50 Hz ripple at the pad exceeds the
     paper's ε at point 2, and the cell's AVIC meets the acceptance with <= 3 switches per
-    hold. IC's overshoots 3.24 / 0.14 N are measured on the same scenario (README)."""
-    holds = _run_cell("trimming_cell_heavy_cut", _cell_avic(), (5.0, 5.0))
+    hold. IC's overshoots 3.24 / 0.14 N are measured on the same scenario (README).
+
+    With the reference damped on the commanded velocity and T_d allowing for the pad's lag,
+    the transient without the ripple stays inside the 2 % band at both points (mean-force
+    overshoot 0.14 / 0.15 N; 1.83 / 0.15 N before, README), and the pad's measured lag
+    behind x_c in contact is the 10 ms the schedule allows for (9.5 ms, one-pole fit)."""
+    holds, run = _run_cell("trimming_cell_heavy_cut", _cell_avic(), (5.0, 5.0))
     assert holds[1]["ripple"] > PAPER_EPSILON, holds[1]
     _assert_acceptance(holds, ic_overshoot=[3.24, 0.14])
+    assert max(h["mean_overshoot"] for h in holds) <= 0.02 * F_D, holds
+    assert _pad_lag(run) == pytest.approx(_cell_avic().robust.position_lag, rel=0.3)
 
 
 @pytest.mark.slow
 def test_trimming_cell_acceptance_with_the_same_avic() -> None:
     """trimming_cell (holds 1 s and 2.5 s) with the heavy-cut scenario's AVIC: the same
     acceptance. IC's overshoots 3.16 / 0.02 N (README trimming-cell table, 5 s holds)."""
-    holds = _run_cell("trimming_cell", _cell_avic(), (1.0, 2.5))
+    holds, _ = _run_cell("trimming_cell", _cell_avic(), (1.0, 2.5))
     _assert_acceptance(holds, ic_overshoot=[3.16, 0.02])
 
 
@@ -331,7 +363,6 @@ def test_tooth_window_nulls_the_tooth_passing_ripple_and_its_harmonics() -> None
 
 
 def test_automatic_window_is_resolved_by_the_cell_and_refused_elsewhere() -> None:
-    from avic_drake.scenario import apply_overrides
 
     _, heavy = load_scenario("trimming_cell_heavy_cut")
     (avic,) = [c for c in heavy.controllers if c.name == "AVIC"]
@@ -363,7 +394,6 @@ def test_heavy_cut_at_another_spindle_speed_meets_the_acceptance() -> None:
     ripple leaks into the loop and point 2's steady-state error is 2.77 % (IC: 1.45 %); the
     automatic window (25) meets the acceptance. IC's overshoots on this cut: 3.39 / 0.11 N
     (scratch cellvar.py, the same 5 s holds)."""
-    from avic_drake.scenario import apply_overrides
 
     _, scenario = load_scenario("trimming_cell_heavy_cut")
     scenario = apply_overrides(scenario, sets=["environment.milling.spindle_speed=2400.0"])
@@ -373,3 +403,20 @@ def test_heavy_cut_at_another_spindle_speed_meets_the_acceptance() -> None:
     assert [h.complete for h in run.holds] == [True, True]
     holds = [_hold_numbers(run, h) for h in run.holds]
     _assert_acceptance(holds, ic_overshoot=[3.39, 0.11])
+
+
+@pytest.mark.slow
+def test_heavy_cut_at_another_hold_force_meets_the_acceptance() -> None:
+    """trimming_cell_heavy_cut holding 20 N: IC overshoots 1.77 / 0.05 N (scratch
+    cellvar2.py, the same 5 s holds); the cell AVIC meets the acceptance with its mean-force
+    overshoot inside the 2 % band at both points (0.14 / 0.14 N measured; 1.5 N at point 1
+    without the reference damping and the position lag)."""
+    holds, _ = _run_cell(
+        "trimming_cell_heavy_cut",
+        _cell_avic(),
+        (5.0, 5.0),
+        sets=("environment.supervisor.hold_force=20.0",),
+        f_d=20.0,
+    )
+    _assert_acceptance(holds, ic_overshoot=[1.77, 0.05], f_d=20.0)
+    assert max(h["mean_overshoot"] for h in holds) <= 0.02 * 20.0, holds

@@ -78,6 +78,12 @@ class AdaptiveVariableImpedance:
     # (``ripple_filter.tooth_window``), resolved by a TrimmingCell with milling on and
     # refused elsewhere.
     force_filter_window: int = 1
+    # true: while f_d > 0 the target damping acts on the commanded velocity ẋ_c = ẋ_r + ė
+    # (m ë + b (ė + ẋ_r) = -e_f - u), so a reference that keeps moving after contact (the
+    # cell's approach on to x̂_e) is no ramp for the k_d = 0 force loop to absorb (a force
+    # offset b ẋ_r). false: Eq. 12, ė alone. Not for a reference that follows a known
+    # surface: there the damping belongs to ė (README "The reference that moves on").
+    damp_reference_velocity: bool = False
     # true: the scheduled robust design (class docstring); false: the paper's absolute law.
     schedule: bool = True
     # Relative rules of the scheduled design (used only when schedule is true).
@@ -96,9 +102,10 @@ class AdaptiveVariableImpedance:
 
     def dead_time(self, period: float, delay: float = 0.0, lag_time_constant: float = 0.0) -> float:
         """Loop dead time T_d the schedule uses [s]: ``gain_schedule.loop_dead_time`` plus
-        the force filter's group delay (W - 1) T / 2."""
+        the force filter's group delay (W - 1) T / 2 and ``robust.position_lag``."""
         filter_delay = group_delay(self.force_filter_window, period)
-        return loop_dead_time(period, delay, lag_time_constant) + filter_delay
+        lag = lag_time_constant + self.robust.position_lag
+        return loop_dead_time(period, delay, lag) + filter_delay
 
     def schedule_context(
         self, period: float, delay: float = 0.0, lag_time_constant: float = 0.0
@@ -117,9 +124,10 @@ class AdaptiveVariableImpedance:
     def resolved_estimator(
         self, period: float, delay: float = 0.0, lag_time_constant: float = 0.0
     ) -> StiffnessEstimatorParams:
-        """``estimator`` with the sensor's delay and lag and the force filter's group delay
-        added to its latency [samples]."""
-        extra = int(round(delay / period)) + int(round(lag_time_constant / period))
+        """``estimator`` with the sensor's delay and lag, the force filter's group delay and
+        ``robust.position_lag`` added to its latency [samples]."""
+        lag = lag_time_constant + self.robust.position_lag
+        extra = int(round(delay / period)) + int(round(lag / period))
         extra += int(round(group_delay(self.force_filter_window, period) / period))
         return dataclasses.replace(self.estimator, latency=int(self.estimator.latency) + extra)
 
@@ -144,6 +152,11 @@ class AdaptiveVariableImpedance:
             raise ControllerConfigError(
                 f"{self.name}.force_filter_window must be an integer in [0, {MAX_WINDOW}] "
                 f"[samples] (0 = automatic, in a milling cell), got {window!r}"
+            )
+        if not isinstance(self.damp_reference_velocity, bool):
+            raise ControllerConfigError(
+                f"{self.name}.damp_reference_velocity must be true or false, "
+                f"got {self.damp_reference_velocity!r}"
             )
         if not isinstance(self.schedule, bool):
             raise ControllerConfigError(

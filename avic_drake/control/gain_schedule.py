@@ -132,6 +132,11 @@ class RobustDefaults:
     # PI-mode damping b_PI ≥ this · b_d [-]; >= 0. 0 (default) leaves b_PI to b_n and the
     # dead time. 1 keeps the user's b_d in PI mode (the cell, behind a velocity clamp).
     pi_damping_fraction: float = 0.0
+    # Lag of the position loop between the commanded x_c and the contact, as a first-order
+    # time constant [s], >= 0, that T_d and the estimator latency allow for (``dead_time``).
+    # 0 (default): the reduced plant's perfect position loop. The cell's pad lags x_c by
+    # ~10 ms in contact (trimming_cell_heavy_cut sets 0.01; README "The pad lags x_c").
+    position_lag: float = 0.0
     # Identified PI mode (iteration 4): in band, ω_c decays as ω_free n0 / (n0 + n) towards
     # the noise cap, n the samples in band, n0 = this / (ω_free T) [rad] (ω_free T n0: the
     # phase the noise-free crossover turns through before the decay halves it).
@@ -163,6 +168,11 @@ class RobustDefaults:
                 f"{prefix}.fast_crossover_fraction must be in (0, 1], "
                 f"got {self.fast_crossover_fraction}"
             )
+        if self.position_lag > MAX_POSITION_LAG:
+            raise ControllerConfigError(
+                f"{prefix}.position_lag must be <= {MAX_POSITION_LAG:g} s (a position loop "
+                f"slower than that is not one a force loop runs behind), got {self.position_lag}"
+            )
         for name in ("integral_ratio", "noise_integral_ratio"):
             if getattr(self, name) <= 1:
                 raise ControllerConfigError(
@@ -170,8 +180,11 @@ class RobustDefaults:
                 )
 
 
+#: Largest ``RobustDefaults.position_lag`` [s], the bound on the sensor delay
+#: (bounds.MAX_DELAY_SAMPLES at 1 kHz).
+MAX_POSITION_LAG = 0.1
 #: RobustDefaults fields for which 0 is allowed (the rule is then off).
-_MAY_BE_ZERO = frozenset({"pi_damping_fraction"})
+_MAY_BE_ZERO = frozenset({"pi_damping_fraction", "position_lag"})
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)

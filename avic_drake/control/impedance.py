@@ -67,6 +67,27 @@ def effective_damping(params: ImpedanceParams, damping_increment: Real) -> Real:
     return xp.maximum(params.damping + damping_increment, params.damping_floor)
 
 
+def reference_drive(
+    drive_force: float,
+    damping: float,
+    reference: float,
+    previous_reference: float,
+    active: bool,
+    dt: float,
+) -> float:
+    """F - b ẋ_r: the drive of m ë + b (ė + ẋ_r) = F, the damping on the commanded velocity
+    ẋ_c = ẋ_r + ė instead of on ė alone (``AdaptiveVariableImpedance.damp_reference_velocity``),
+    ẋ_r = (x_r(k) - x_r(k-1)) / dt; ``drive_force`` itself where not ``active``.
+
+    With k_d = 0 the reference sets no force, only the frame ė is damped in (Eq. 12): a
+    reference that keeps moving at v_r after contact is a ramp the type-1 force loop
+    absorbs with a force offset b v_r. Damping the commanded velocity removes it.
+    """
+    if not active:
+        return drive_force
+    return drive_force - damping * (reference - previous_reference) / dt
+
+
 def impedance_step(
     position_error: Real,
     velocity_error: Real,

@@ -218,7 +218,9 @@ class ReducedSimulation:
         impedance = self.controller.GetSubsystemByName("impedance_law")
         context = impedance.GetMyMutableContextFromRoot(root_context)
         offset = environment.surface_position(0.0) - environment.reference_position(0.0)
-        context.SetDiscreteState([offset, 0.0])
+        state = context.get_mutable_discrete_state_vector()
+        state.SetAtIndex(0, offset)  # e_x; the law's other states keep their defaults
+        state.SetAtIndex(1, 0.0)
 
 
 def _time_signals(

@@ -67,7 +67,11 @@ def MakeForceController(
     )
     adaptive = isinstance(config, AdaptiveVariableImpedance)
     law_impedance = config.law_impedance() if adaptive else config.impedance
-    impedance = builder.AddNamedSystem("impedance_law", ImpedanceLaw(law_impedance, period=period))
+    damp_reference = adaptive and config.damp_reference_velocity
+    impedance = builder.AddNamedSystem(
+        "impedance_law",
+        ImpedanceLaw(law_impedance, period=period, damp_reference_velocity=damp_reference),
+    )
     window = require_resolved_window(config)
     if window > 1:
         # AVIC acts on the moving average of the measured force (control/ripple_filter.py).
@@ -81,6 +85,8 @@ def MakeForceController(
         builder.ExportInput(estimator.GetInputPort("measured_force"), "measured_force")
         measured = None
     desired = builder.ExportInput(estimator.GetInputPort("desired_force"), "desired_force")
+    if damp_reference:
+        builder.ConnectInput(desired, impedance.GetInputPort("desired_force"))
     builder.ExportInput(impedance.GetInputPort("reference_position"), "reference_position")
     error = estimator.GetOutputPort("force_error")
     builder.Connect(error, impedance.GetInputPort("force_error"))

@@ -4,7 +4,12 @@ from __future__ import annotations
 
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
 
-from avic_drake.control.impedance import ImpedanceParams, effective_damping, impedance_step
+from avic_drake.control.impedance import (
+    ImpedanceParams,
+    effective_damping,
+    impedance_step,
+    reference_drive,
+)
 from avic_drake.systems._ports import depends_on
 
 #: Velocity below which the logged equivalent Δb of the PI branch is regularised [m/s].
@@ -30,9 +35,20 @@ class ImpedanceLaw(LeafSystem):
     exactly (zero-order hold) once per control period. ``damping`` is the
     total b_d + Δb in use; in PI mode, where Eq. 20's Δb = u/ė_x is singular,
     it reports the regularised equivalent b_d + u ė/(ė² + v²), v = 1e-4 m/s.
+
+    With ``damp_reference_velocity`` the law also has a ``desired_force`` input and two
+    more states [x_r(k-1), f_d(k-1) > 0], and while f_d has been > 0 for two samples the
+    damping acts on the commanded velocity, m ë + b (ė + ẋ_r) = -e_f - u, ẋ_r the
+    reference's backward difference (:func:`~avic_drake.control.impedance.reference_drive`).
     """
 
-    def __init__(self, params: ImpedanceParams, *, period: float = 1e-3):
+    def __init__(
+        self,
+        params: ImpedanceParams,
+        *,
+        period: float = 1e-3,
+        damp_reference_velocity: bool = False,
+    ):
         super().__init__()
         self._params = params
         self._period = period
@@ -40,7 +56,10 @@ class ImpedanceLaw(LeafSystem):
         self._increment = self.DeclareVectorInputPort("damping_increment", 1)
         self._force = self.DeclareVectorInputPort("damping_force", 1)
         self._reference = self.DeclareVectorInputPort("reference_position", 1)
-        self._state = self.DeclareDiscreteState(2)
+        self._damp_reference = damp_reference_velocity
+        if damp_reference_velocity:
+            self._desired = self.DeclareVectorInputPort("desired_force", 1)
+        self._state = self.DeclareDiscreteState(4 if damp_reference_velocity else 2)
         self.DeclarePeriodicDiscreteUpdateEvent(
             period_sec=period, offset_sec=0.0, update=self._UpdateImpedance
         )
@@ -70,11 +89,21 @@ class ImpedanceLaw(LeafSystem):
         output.SetAtIndex(0, damping + equivalent)
 
     def _UpdateImpedance(self, context: Context, discrete_state: DiscreteValues) -> None:
-        position_error, velocity_error = context.get_discrete_state_vector().value().tolist()
+        state = context.get_discrete_state_vector().value().tolist()
+        position_error, velocity_error = state[0], state[1]
         drive = -self._error.Eval(context).item() - self._force.Eval(context).item()
         damping = effective_damping(self._params, self._increment.Eval(context).item())
+        tail = ()
+        if self._damp_reference:
+            reference = self._reference.Eval(context).item()
+            active = self._desired.Eval(context).item() > 0.0
+            drive = reference_drive(
+                drive, damping, reference, state[2], active and state[3] > 0.5, self._period
+            )
+            tail = (reference, float(active))
         discrete_state.set_value(
             impedance_step(
                 position_error, velocity_error, drive, damping, self._params, self._period
-            ),
+            )
+            + tail,
         )
