@@ -5,10 +5,11 @@
 # The 50 Hz tooth-passing force sits near the hinged panel's modes (~14 Hz at point 1, ~33 Hz
 # at point 2 with the pad), so the panel passes it to the pad instead of absorbing it as it
 # does the default cut's 400 Hz. Rigid panel, the same sequence and reference as
-# trimming_cell. Controllers: IC; AVIC, the robust schedule with the cell's two additions
-# (a 20-sample moving average on the force it acts on, whose zeros at every multiple of
-# 50 Hz remove this cut's ripple and the default cut's 400 Hz alike, and b_PI >= b_d);
-# AVIC_paper, the paper's law as trimming_cell runs it, which chatters here.
+# trimming_cell. Controllers: IC; AVIC, the robust schedule with the cell's additions (a
+# moving average on the force it acts on, whose zeros at every multiple of the tooth-passing
+# frequency remove the ripple, b_PI >= b_d, the damping on the commanded velocity while the
+# reference moves on, and T_d allowing for the pad's 10 ms lag); AVIC_paper, the paper's
+# law as trimming_cell runs it, which chatters here.
 description: "Trimming cell, heavy single-flute cut (50 Hz ripple > ε at the pad), 15 N holds"
 duration: 19.0
 environment: !TrimmingCell
