@@ -41,6 +41,9 @@ rule in the quantities it acts on; ``docs/robust_avic.md`` gives the measurement
 * **PI-mode damping floor (cell).** b_PI ≥ ``pi_damping_fraction`` · b_d (0 = off, the
   default): with κ = ω_c b_PI scheduled a heavier b does not slow the loop, and it absorbs
   the momentum of a velocity-clamped approach (:func:`pi_damping`).
+* **Position lag (cell).** ``position_lag`` τ_p joins T_d (and the estimator latency) as
+  a sensor lag would, for a position loop that lags x_c (the cell's pad, ~10 ms in
+  contact); 0, the default, is the reduced plant's perfect position loop.
 * **Identified PI mode (iteration 4).** Once the estimator says k̂_e is identified
   (``stiffness_estimator.identified``) the switch holds PI for every |e_f|: the fuzzy
   mode, model-free, only bridges the identification. The PI branch then runs with k_i = 0
