@@ -62,6 +62,7 @@ def _cell_avic() -> AdaptiveVariableImpedance:
     assert avic.schedule and avic.force_filter_window == 20
     assert avic.robust.pi_damping_fraction == 1.0
     assert avic.robust.position_lag == 0.01 and avic.damp_reference_velocity
+    assert avic.robust.integral_ratio == 0.0
     assert avic.estimator == CELL_ESTIMATOR
     return avic
 
@@ -312,14 +313,14 @@ def test_heavy_cut_ripple_exceeds_epsilon_and_avic_meets_the_acceptance() -> Non
     paper's ε at point 2, and the cell's AVIC meets the acceptance with <= 3 switches per
     hold. IC's overshoots 3.24 / 0.14 N are measured on the same scenario (README).
 
-    With the reference damped on the commanded velocity and T_d allowing for the pad's lag,
-    the transient without the ripple stays inside the 2 % band at both points (mean-force
-    overshoot 0.14 / 0.15 N; 1.83 / 0.15 N before, README), and the pad's measured lag
-    behind x_c in contact is the 10 ms the schedule allows for (9.5 ms, one-pole fit)."""
+    With the reference damped on the commanded velocity, T_d allowing for the pad's lag and
+    PI mode without the integral, the tooth-mean force does not overshoot (0.000 N at both
+    points; 1.83 / 0.15 N before, README), and the pad's measured lag behind x_c in contact
+    is the 10 ms the schedule allows for (9.5 ms, one-pole fit)."""
     holds, run = _run_cell("trimming_cell_heavy_cut", _cell_avic(), (5.0, 5.0))
     assert holds[1]["ripple"] > PAPER_EPSILON, holds[1]
     _assert_acceptance(holds, ic_overshoot=[3.24, 0.14])
-    assert max(h["mean_overshoot"] for h in holds) <= 0.02 * F_D, holds
+    assert max(h["mean_overshoot"] for h in holds) < 0.05, holds
     assert _pad_lag(run) == pytest.approx(_cell_avic().robust.position_lag, rel=0.3)
 
 
@@ -408,9 +409,9 @@ def test_heavy_cut_at_another_spindle_speed_meets_the_acceptance() -> None:
 @pytest.mark.slow
 def test_heavy_cut_at_another_hold_force_meets_the_acceptance() -> None:
     """trimming_cell_heavy_cut holding 20 N: IC overshoots 1.77 / 0.05 N (scratch
-    cellvar2.py, the same 5 s holds); the cell AVIC meets the acceptance with its mean-force
-    overshoot inside the 2 % band at both points (0.14 / 0.14 N measured; 1.5 N at point 1
-    without the reference damping and the position lag)."""
+    cellvar2.py, the same 5 s holds); the cell AVIC meets the acceptance and its tooth-mean
+    force does not overshoot (0.000 / 0.000 N measured; 0.14 / 0.14 N with the PI integral
+    on)."""
     holds, _ = _run_cell(
         "trimming_cell_heavy_cut",
         _cell_avic(),
@@ -419,4 +420,4 @@ def test_heavy_cut_at_another_hold_force_meets_the_acceptance() -> None:
         f_d=20.0,
     )
     _assert_acceptance(holds, ic_overshoot=[1.77, 0.05], f_d=20.0)
-    assert max(h["mean_overshoot"] for h in holds) <= 0.02 * 20.0, holds
+    assert max(h["mean_overshoot"] for h in holds) < 0.05, holds

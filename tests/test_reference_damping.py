@@ -26,7 +26,12 @@ from avic_drake.batch import simulate_batch
 from avic_drake.batch_inputs import BatchError, BatchRun
 from avic_drake.control.config import AdaptiveVariableImpedance, ConstantImpedance
 from avic_drake.control.errors import ControllerConfigError
-from avic_drake.control.gain_schedule import MAX_POSITION_LAG, RobustDefaults, loop_dead_time
+from avic_drake.control.gain_schedule import (
+    MAX_POSITION_LAG,
+    RobustDefaults,
+    loop_dead_time,
+    scheduled_pi,
+)
 from avic_drake.control.impedance import ImpedanceParams, reference_drive
 from avic_drake.plants.reduced import ReducedEnvironment
 from avic_drake.scenario import Scenario
@@ -152,3 +157,42 @@ def test_position_lag_joins_the_dead_time_and_the_estimator_latency() -> None:
     assert latency == 10
     # The schedule runs slower gains behind it: the PI crossover min(.., 0.3 / T_d) drops.
     assert lagged.schedule_context(1e-3).dead_time > 5 * plain.schedule_context(1e-3).dead_time
+
+
+def test_integral_ratio_zero_runs_pi_mode_without_the_integral() -> None:
+    """``robust.integral_ratio: 0``: k_i = 0 (scalar and batch arrays), the loop is type 1
+    through the k_d = 0 impedance and still settles on f_d; the batch engine equals the
+    diagram (1e-12 N); anything else below 1 is refused naming the field."""
+    off = RobustDefaults(integral_ratio=0.0)
+    args = dict(mass=1.0, damping=400.0, dead_time=0.0115, period=1e-3, desired_force=15.0)
+    args["noise_std"] = 0.0
+    _, _, ki = scheduled_pi(off, stiffness=2500.0, **args)
+    assert ki == 0.0
+    _, _, ki_on = scheduled_pi(RobustDefaults(), stiffness=2500.0, **args)
+    assert ki_on > 0
+    mixed = RobustDefaults(integral_ratio=np.array([0.0, 5.0]))
+    _, _, kis = scheduled_pi(mixed, stiffness=np.array([2500.0, 2500.0]), **args)
+    assert kis[0] == 0.0 and kis[1] == pytest.approx(ki_on)
+    for bad in (0.5, 1.0):
+        with pytest.raises(ControllerConfigError, match=r"integral_ratio must be > 1 or 0"):
+            RobustDefaults(integral_ratio=bad).validate()
+    with pytest.raises(ControllerConfigError, match=r"robust.integral_ratio must be"):
+        RobustDefaults(integral_ratio=-1.0).validate()
+
+    controller = AdaptiveVariableImpedance(
+        impedance=ImpedanceParams(damping=400.0, max_velocity=0.05),
+        robust=RobustDefaults(pi_damping_fraction=1.0, integral_ratio=0.0),
+    )
+    environment = ReducedEnvironment(
+        stiffness=Schedule.constant(2500.0), desired_force=Schedule.constant(F_D)
+    )
+    batch = simulate_batch(
+        [BatchRun(controller=controller, environment=environment)],
+        duration=1.5,
+        columns=("contact_force",),
+    ).columns["contact_force"][0]
+    scenario = Scenario(duration=1.5, environment=environment)
+    scenario.controllers = [controller]
+    diagram = simulate_controller(scenario, controller).columns["contact_force"]
+    assert np.max(np.abs(batch - diagram)) < 1e-12
+    assert abs(diagram[-1] - F_D) < 1e-3

@@ -100,7 +100,9 @@ class RobustDefaults:
     damping_ratio_limit: float = 0.5
     # ω_c ≤ this / T_d [rad]: phase lost to the loop's dead time at crossover.
     delay_limit: float = 0.3
-    # ω_i = ω_c / this [-]: integral zero below crossover (also keeps Routh R4).
+    # ω_i = ω_c / this [-]: integral zero below crossover (also keeps Routh R4); > 1, or
+    # 0: no integral in PI mode (k_i = 0, J = 0; the k_d = 0 impedance integrates e_f
+    # itself, type 1 in force), as the cell AVIC runs (README "The reference that moves on").
     integral_ratio: float = 5.0
     # ω_i = ω_c / this where the noise cap lowers ω_c [-] (> 1): the integral zero then
     # sits further down (module docstring).
@@ -177,17 +179,17 @@ class RobustDefaults:
                 f"slower than that is not one a force loop runs behind), got {self.position_lag}"
             )
         for name in ("integral_ratio", "noise_integral_ratio"):
-            if getattr(self, name) <= 1:
-                raise ControllerConfigError(
-                    f"{prefix}.{name} must be > 1, got {getattr(self, name)}"
-                )
+            value = getattr(self, name)
+            if value <= 1 and not (name == "integral_ratio" and value == 0):
+                off = " or 0 (no integral)" if name == "integral_ratio" else ""
+                raise ControllerConfigError(f"{prefix}.{name} must be > 1{off}, got {value}")
 
 
 #: Largest ``RobustDefaults.position_lag`` [s], the bound on the sensor delay
 #: (bounds.MAX_DELAY_SAMPLES at 1 kHz).
 MAX_POSITION_LAG = 0.1
 #: RobustDefaults fields for which 0 is allowed (the rule is then off).
-_MAY_BE_ZERO = frozenset({"pi_damping_fraction", "position_lag"})
+_MAY_BE_ZERO = frozenset({"pi_damping_fraction", "position_lag", "integral_ratio"})
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)
@@ -259,7 +261,8 @@ def pi_gains(
     reference_damping=None,
 ):
     """(k_p, k_i) of Eq. 20 from k̂_e: 1 + k_p = ω_c b_d / k̂_e, k_i = (1 + k_p) ω_c / r,
-    r = ``integral_ratio``, or ``noise_integral_ratio`` where the noise cap lowers ω_c."""
+    r = ``integral_ratio``, or ``noise_integral_ratio`` where the noise cap lowers ω_c;
+    k_i = 0 where ``integral_ratio`` is 0."""
     w = crossover(
         rules,
         reference_damping=reference_damping,
@@ -275,7 +278,8 @@ def pi_gains(
     # The noise cap binds where ω_c is below the noise-free crossover.
     free = crossover_limit(rules, mass=mass, damping=damping, dead_time=dead_time)
     ratio = where(w < free, rules.noise_integral_ratio, rules.integral_ratio)
-    return gain - 1.0, gain * w / ratio
+    off = rules.integral_ratio == 0  # no integral (k_i = 0); an array in the batch engine
+    return gain - 1.0, where(off, 0.0, gain * w / where(off, 1.0, ratio))
 
 
 def fuzzy_ranges(rules: RobustDefaults, *, desired_force, damping):

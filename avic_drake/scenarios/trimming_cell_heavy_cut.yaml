@@ -48,9 +48,11 @@ controllers:
     # 0: the moving average spans the cut's tooth-passing period (20 samples at 50 Hz; it
     # follows milling.spindle_speed and number_of_teeth, ripple_filter.tooth_window).
     force_filter_window: 0
-    # The pad lags x_c by ~10 ms in contact (README "The pad lags x_c"): T_d allows for it.
-    robust: {pi_damping_fraction: 1.0, position_lag: 0.01}
-    # The reference moves on to x̂_e after contact: damp the commanded velocity, not ė alone.
+    # The pad lags x_c by ~10 ms in contact: T_d allows for it. The reference moves on to
+    # x̂_e after contact: damp the commanded velocity, not ė alone; with no ramp left to
+    # reject, PI mode runs without the integral, which overshot f_d from below
+    # (README "The reference that moves on, and the pad that lags x_c").
+    robust: {pi_damping_fraction: 1.0, position_lag: 0.01, integral_ratio: 0.0}
     damp_reference_velocity: true
     # The estimator as measured for the cell (README): iteration 4's identified PI mode and
     # level fit are off (behind a 50 mm/s clamp the fast P loop only saturates), and the
