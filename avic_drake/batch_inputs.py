@@ -116,8 +116,9 @@ def check_batch_controller(controller, where: str) -> None:
         )
     if getattr(controller, "damp_reference_velocity", False):
         raise BatchError(
-            f"{where}.damp_reference_velocity ({controller.name!r}): the batch engine's "
-            "reference does not move; simulate it with simulate_controller (the Drake diagram)"
+            f"{where}.damp_reference_velocity ({controller.name!r}): the batch engine has "
+            "no reference-velocity damping; simulate it with simulate_controller (the Drake "
+            "diagram)"
         )
     if not isinstance(controller, BATCH_CONTROLLERS):
         name = getattr(controller, "name", "?")
