@@ -271,7 +271,6 @@ def _run_cell(
     """``name`` (with ``--set`` assignments ``sets``) with the given hold durations [s],
     stopped 0.3 s after the second hold (contact at point 1 at ~3.17 s, 3.33 s from leaving
     it to contact at point 2). Returns the per-hold numbers and the run."""
-
     _, scenario = load_scenario(name)
     scenario = apply_overrides(scenario, sets=list(sets))
     scenario.environment.visualization.record = False
@@ -395,14 +394,14 @@ def test_heavy_cut_at_another_spindle_speed_meets_the_acceptance() -> None:
     ripple leaks into the loop and point 2's steady-state error is 2.77 % (IC: 1.45 %); the
     automatic window (25) meets the acceptance. IC's overshoots on this cut: 3.39 / 0.11 N
     (scratch cellvar.py, the same 5 s holds)."""
-
-    _, scenario = load_scenario("trimming_cell_heavy_cut")
-    scenario = apply_overrides(scenario, sets=["environment.milling.spindle_speed=2400.0"])
-    scenario.environment.visualization.record = False
-    (avic,) = [c for c in scenario.controllers if c.name == "AVIC"]
-    run = simulate_controller(scenario, avic, duration=3.17 + 5.0 + 3.33 + 5.0 + 0.3)
-    assert [h.complete for h in run.holds] == [True, True]
-    holds = [_hold_numbers(run, h) for h in run.holds]
+    _, heavy = load_scenario("trimming_cell_heavy_cut")
+    (avic,) = [c for c in heavy.controllers if c.name == "AVIC"]  # the cell resolves W = 0
+    holds, _ = _run_cell(
+        "trimming_cell_heavy_cut",
+        avic,
+        (5.0, 5.0),
+        sets=("environment.milling.spindle_speed=2400.0",),
+    )
     _assert_acceptance(holds, ic_overshoot=[3.39, 0.11])
 
 
