@@ -279,9 +279,11 @@ def simulate_batch(
             pi_increment = zeros
             if any_scheduled:
                 packed_next = []
+                # x_r is x̂_e(t) + δx_e on the reduced plant: the estimator measures the press
+                # on e_x = x_c - x_r, as MakeForceController(reference_tracks_surface=True).
                 for idx, params, packed in estimators:
                     new, k_hat, sigma_hat = advance_packed(
-                        params, packed, measured[idx], commanded[idx]
+                        params, packed, measured[idx], position_error[idx]
                     )
                     packed_next.append(new)
                     stiffness_hat[idx] = k_hat

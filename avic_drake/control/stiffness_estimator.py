@@ -29,7 +29,12 @@ anchor* (x_a, y_a), the last sample the estimator used:
 where n (``latency``) is the number of samples from the command x_c to the measured force
 (0 on the reduced plant with an ideal sensor: the plant reads the command the controller
 output; the sensor delay and lag add to it). Differencing removes the unknown surface
-position, so a ±10 mm offset does not bias k̂_e. Three additions make it robust:
+position, so a ±10 mm offset does not bias k̂_e. Where the plant's reference tracks the
+surface (the reduced plant, x_r = x̂_e(t) + δx_e) the position is e_x = x_c - x_r instead,
+so the known motion of the surface drops out too: on x_c, a pad that follows a known
+receding surface at constant force looked like a deep press with no force, and the
+un-excited bound below cut k̂_e from 1e4 to 157 N/m on a 5e4 N/m surface in one sample
+(README "The press measured against the surface"). Three additions make it robust:
 
 - **Persistent-excitation gate.** An update is made only once the force has moved from
   the anchor by more than max(``excitation`` · √2 σ̂, ``relative_excitation`` · |y|),

@@ -255,7 +255,11 @@ def MakeReducedSimulation(
     force_sensor = AddForceSensor(builder, sensor, period=period)
     desired = builder.AddNamedSystem("desired_force", MakeScheduleSource(environment.desired_force))
     force_controller = builder.AddNamedSystem(
-        "force_controller", MakeForceController(controller, period=period, sensor=sensor)
+        "force_controller",
+        # x_r is x̂_e(t) + δx_e here: the estimator measures the press against it.
+        MakeForceController(
+            controller, period=period, sensor=sensor, reference_tracks_surface=True
+        ),
     )
     builder.Connect(plant.GetOutputPort("contact_force"), force_sensor.GetInputPort("true_force"))
     surface, reference = _time_signals(builder, plant, environment)

@@ -37,7 +37,11 @@ CONTROLLER_OUTPUTS = (
 
 
 def MakeForceController(
-    config: ControllerConfig, *, period: float = 1e-3, sensor: SensorParams | None = None
+    config: ControllerConfig,
+    *,
+    period: float = 1e-3,
+    sensor: SensorParams | None = None,
+    reference_tracks_surface: bool = False,
 ) -> Diagram:
     """Returns a Diagram named after ``config.name``, running at 1/period.
 
@@ -51,6 +55,11 @@ def MakeForceController(
     adds a ``StiffnessNoiseEstimator`` inside the diagram; ``force_filter_window`` > 1 adds a
     ``MovingAverageForceFilter`` in front of everything AVIC reads the force through. The
     external ports stay the same.
+    ``reference_tracks_surface`` is the plant's word that x_r is its estimate of the surface
+    (the reduced plant: x̂_e(t) + δx_e, moving with a known surface): the estimator then
+    measures the press on e_x = x_c - x_r, so the surface's known motion is not read as
+    stiffness (README "The press measured against the surface"). False (the cell, whose
+    reference is the supervisor's path into a surface at rest): on x_c.
     ControllerConfigError if ``config`` or ``period`` (finite, in (0, 0.01] s) breaks a rule.
     """
     if isinstance(config, BASELINE_CONFIGS):
@@ -116,9 +125,9 @@ def MakeForceController(
                 builder.ConnectInput("measured_force", stiffness.GetInputPort("measured_force"))
             else:
                 builder.Connect(measured, stiffness.GetInputPort("measured_force"))
+            press = "position_error" if reference_tracks_surface else "commanded_position"
             builder.Connect(
-                impedance.GetOutputPort("commanded_position"),
-                stiffness.GetInputPort("commanded_position"),
+                impedance.GetOutputPort(press), stiffness.GetInputPort("press_position")
             )
             k_hat = stiffness.GetOutputPort("stiffness_estimate")
             sigma = stiffness.GetOutputPort("noise_std_estimate")

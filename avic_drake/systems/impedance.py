@@ -28,6 +28,7 @@ class ImpedanceLaw(LeafSystem):
         - reference_position
         output_ports:
         - commanded_position
+        - position_error
         - velocity_error
         - damping
 
@@ -69,6 +70,8 @@ class ImpedanceLaw(LeafSystem):
             self._CalcCommandedPosition,
             depends_on(self, self._reference),
         )
+        # e_x = x_c - x_r: the press measured against a reference that tracks the surface.
+        self.DeclareVectorOutputPort("position_error", 1, self._CalcPositionError, depends_on(self))
         self.DeclareVectorOutputPort("velocity_error", 1, self._CalcVelocityError, depends_on(self))
         self.DeclareVectorOutputPort(
             "damping", 1, self._CalcDamping, depends_on(self, self._increment, self._force)
@@ -77,6 +80,9 @@ class ImpedanceLaw(LeafSystem):
     def _CalcCommandedPosition(self, context: Context, output: BasicVector) -> None:
         position_error = context.get_discrete_state_vector()[0]
         output.SetAtIndex(0, self._reference.Eval(context).item() + position_error)
+
+    def _CalcPositionError(self, context: Context, output: BasicVector) -> None:
+        output.SetAtIndex(0, context.get_discrete_state_vector()[0])
 
     def _CalcVelocityError(self, context: Context, output: BasicVector) -> None:
         output.SetAtIndex(0, context.get_discrete_state_vector()[1])

@@ -23,7 +23,7 @@ class StiffnessNoiseEstimator(LeafSystem):
         name: StiffnessNoiseEstimator
         input_ports:
         - measured_force
-        - commanded_position
+        - press_position
         output_ports:
         - stiffness_estimate
         - noise_std_estimate
@@ -32,10 +32,12 @@ class StiffnessNoiseEstimator(LeafSystem):
     The math is ``control/stiffness_estimator.py``, stepped by
     ``control/estimator_state.advance_packed``; the state is the packed vector (k̂_e,
     information, noise power, anchor, histories), in the context, advanced once per control
-    period. The outputs at t_k are the estimates after the sample (y_k, x_c(k)) (direct
-    feedthrough of ``measured_force``; ``commanded_position`` is the impedance law's state
-    output, so there is no algebraic loop), which is the order the schedule was designed and
-    measured with (``docs/robust_avic.md``).
+    period. ``press_position`` is the position the press into the surface is measured on:
+    the commanded x_c, or x_c - x_r where the plant's reference tracks the surface
+    (``MakeForceController(reference_tracks_surface=True)``). The outputs at t_k are the
+    estimates after the sample (y_k, p(k)) (direct feedthrough of ``measured_force``; the
+    position is the impedance law's state output, so there is no algebraic loop), which is
+    the order the schedule was designed and measured with (``docs/robust_avic.md``).
     ``params.latency`` must already include the sensor's delay and lag
     (``AdaptiveVariableImpedance.resolved_estimator``).
     """
@@ -45,7 +47,7 @@ class StiffnessNoiseEstimator(LeafSystem):
         params.validate()
         self._params = params
         self._force = self.DeclareVectorInputPort("measured_force", 1)
-        self._position = self.DeclareVectorInputPort("commanded_position", 1)
+        self._position = self.DeclareVectorInputPort("press_position", 1)
         self.DeclareDiscreteState(initial_packed(params).tolist())
         self.DeclarePeriodicDiscreteUpdateEvent(
             period_sec=period, offset_sec=0.0, update=self._Update
