@@ -20,17 +20,22 @@ import argparse
 import numpy as np
 
 from avic_drake.batch import simulate_batch
-from avic_drake.batch_inputs import BatchRun
+from avic_drake.batch_inputs import runs_from_scenario
 from avic_drake.control.config import AdaptiveVariableImpedance, ConstantImpedance
 from avic_drake.control.impedance import ImpedanceParams
 from avic_drake.plants.reduced import ReducedEnvironment, SurfaceMotion
+from avic_drake.scenario import Scenario
 from avic_drake.schedule import Schedule
 from avic_drake.systems.sensor import SensorParams
 
+DURATION = 4.0
 
-def draws(seed: int, count: int, *, known: bool = True):
+
+def draws(seed: int, count: int, *, known: bool = True) -> list[Scenario]:
+    """``count`` scenarios of the draw above, each with IC and AVIC (defaults) on b_d."""
     rng = np.random.default_rng(seed)
-    for _ in range(count):
+    scenarios = []
+    for i in range(count):
         damping = float(rng.choice([10.0, 30.0, 100.0, 400.0, 1000.0]))
         stiffness = float(10 ** rng.uniform(np.log10(50), 5))
         force = float(10 ** rng.uniform(0, np.log10(50)))
@@ -42,17 +47,25 @@ def draws(seed: int, count: int, *, known: bool = True):
             frequency=float(rng.choice([0.25, 0.5, 1.0])),
             velocity=float(rng.choice([0.0, 0.0, 0.001, -0.001])),
         )
-        environment = ReducedEnvironment(
-            stiffness=Schedule(times=[0.0], values=[stiffness]),
-            desired_force=Schedule(times=[0.0], values=[force]),
-            surface=motion,
-            reference_follows_surface=known,
+        impedance = ImpedanceParams(mass=1.0, damping=damping)
+        scenarios.append(
+            Scenario(
+                duration=DURATION,
+                environment=ReducedEnvironment(
+                    stiffness=Schedule(times=[0.0], values=[stiffness]),
+                    desired_force=Schedule(times=[0.0], values=[force]),
+                    surface=motion,
+                    reference_follows_surface=known,
+                ),
+                sensor=SensorParams(noise_std=noise, delay=delay, lag_time_constant=lag),
+                controllers=[
+                    ConstantImpedance(name="IC", impedance=impedance),
+                    AdaptiveVariableImpedance(name="AVIC", impedance=impedance),
+                ],
+                random_seed=i,
+            )
         )
-        yield (
-            damping,
-            environment,
-            SensorParams(noise_std=noise, delay=delay, lag_time_constant=lag),
-        )
+    return scenarios
 
 
 def main() -> None:
@@ -63,23 +76,14 @@ def main() -> None:
     args = parser.parse_args()
     total_bad = total_peaks = 0
     for seed in args.seeds:
-        runs, cases = [], list(draws(seed, args.draws, known=not args.unknown))
-        for i, (damping, environment, sensor) in enumerate(cases):
-            impedance = ImpedanceParams(mass=1.0, damping=damping)
-            for config in (
-                ConstantImpedance(name="IC", impedance=impedance),
-                AdaptiveVariableImpedance(name="AVIC", impedance=impedance),
-            ):
-                runs.append(
-                    BatchRun(
-                        controller=config, environment=environment, sensor=sensor, random_seed=i
-                    )
-                )
-        columns = simulate_batch(runs, duration=4.0).columns
+        cases = draws(seed, args.draws, known=not args.unknown)
+        runs = [run for scenario in cases for run in runs_from_scenario(scenario)]
+        columns = simulate_batch(runs, duration=DURATION).columns
         force, mode = columns["contact_force"], columns["mode"]
-        late = slice(3200, None)
+        late = slice(int(0.8 * DURATION / 1e-3), None)
         bad, peaks, iae = 0, 0, np.zeros(2)
-        for i, (damping, environment, sensor) in enumerate(cases):
+        for i, scenario in enumerate(cases):
+            environment, sensor = scenario.environment, scenario.sensor
             f_d = environment.desired_force.values[0]
             ic, avic = 2 * i, 2 * i + 1
             ss = [np.abs(force[j, late] - f_d).mean() for j in (ic, avic)]
@@ -89,9 +93,9 @@ def main() -> None:
             peaks += bool(force[avic].max() > 2.0 * force[ic].max())
             if lost or switches > 10 or ss[1] > ss[0] + 0.002 * f_d:
                 bad += 1
-                k_e = environment.stiffness.values[0]
                 print(
-                    f"seed {seed} draw {i}: b_d {damping:g} k_e {k_e:.0f} f_d {f_d:.3g}"
+                    f"seed {seed} draw {i}: b_d {scenario.controllers[0].impedance.damping:g}"
+                    f" k_e {environment.stiffness.values[0]:.0f} f_d {f_d:.3g}"
                     f" noise {sensor.noise_std:g} delay {sensor.delay:g}"
                     f" lag {sensor.lag_time_constant:g} surface {environment.surface}:"
                     f" ss IC {ss[0]:.3g} AVIC {ss[1]:.3g} N, switches {switches},"

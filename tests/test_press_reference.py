@@ -16,11 +16,12 @@ import numpy as np
 import pytest
 
 from avic_drake.batch import simulate_batch
-from avic_drake.batch_inputs import BatchRun
+from avic_drake.batch_inputs import BatchRun, runs_from_scenario
 from avic_drake.control.config import AdaptiveVariableImpedance, ConstantImpedance
 from avic_drake.control.estimator_state import advance_packed, initial_packed
 from avic_drake.control.impedance import ImpedanceParams
 from avic_drake.plants.reduced import ReducedEnvironment, SurfaceMotion
+from avic_drake.scenario import Scenario
 from avic_drake.schedule import Schedule
 from avic_drake.systems.controller import MakeForceController
 from avic_drake.systems.sensor import SensorParams
@@ -104,33 +105,36 @@ def test_known_moving_surfaces_hold_contact_and_the_steady_state_of_ic() -> None
     missed. (``docs/known_surface_draws.py``, with noise up to 0.3 N and k_e from 50 N/m:
     37 of 300 on x_c, 5 now, all under 0.3 N of noise: README.)"""
     rng = np.random.default_rng(20261215)
-    runs, forces = [], []
+    scenarios = []
     for seed in range(40):
-        damping = float(rng.choice([10.0, 30.0, 100.0, 400.0, 1000.0]))
-        stiffness = float(10 ** rng.uniform(np.log10(500.0), 5.0))
-        force = float(10 ** rng.uniform(0.0, np.log10(50.0)))
-        motion = SurfaceMotion(
-            amplitude=float(rng.choice([0.0005, 0.001, 0.002])),
-            frequency=float(rng.choice([0.25, 0.5, 1.0])),
-            velocity=float(rng.choice([0.0, 0.001, -0.001])),
+        impedance = ImpedanceParams(
+            mass=1.0, damping=float(rng.choice([10.0, 30.0, 100.0, 400.0, 1000.0]))
+        )
+        environment = _known_surface(
+            float(10 ** rng.uniform(np.log10(500.0), 5.0)),
+            float(10 ** rng.uniform(0.0, np.log10(50.0))),
+            SurfaceMotion(
+                amplitude=float(rng.choice([0.0005, 0.001, 0.002])),
+                frequency=float(rng.choice([0.25, 0.5, 1.0])),
+                velocity=float(rng.choice([0.0, 0.001, -0.001])),
+            ),
         )
         sensor = SensorParams(
             noise_std=float(rng.choice([0.0, 0.02, 0.1])),
             delay=float(rng.choice([0.0, 0.002, 0.005])),
             lag_time_constant=float(rng.choice([0.0, 0.005, 0.01])),
         )
-        impedance = ImpedanceParams(mass=1.0, damping=damping)
-        environment = _known_surface(stiffness, force, motion)
-        for config in (
+        controllers = [
             ConstantImpedance(name="IC", impedance=impedance),
             AdaptiveVariableImpedance(name="AVIC", impedance=impedance),
-        ):
-            runs.append(
-                BatchRun(
-                    controller=config, environment=environment, sensor=sensor, random_seed=seed
-                )
+        ]
+        scenarios.append(
+            Scenario(
+                environment=environment, sensor=sensor, controllers=controllers, random_seed=seed
             )
-        forces.append(force)
+        )
+    runs = [run for scenario in scenarios for run in runs_from_scenario(scenario)]
+    forces = [scenario.environment.desired_force.values[0] for scenario in scenarios]
     force = simulate_batch(runs, duration=DURATION).columns["contact_force"]
     late = slice(int(0.8 * DURATION / T), None)
     failures = []
