@@ -168,12 +168,13 @@ def test_robust_rules_and_estimator_load_from_yaml() -> None:
 def _clamped_presses(cases: list[tuple[float, float]], *, anti_windup: bool = True) -> list:
     """Overshoot [N] of the robust AVIC pressing 15 N from touch behind a 50 mm/s clamp, a
     5 ms sensor delay and 5 ms lag (the cell's loop, reduced; batch engine = diagram), for
-    each (k_e [N/m], robust.pi_damping_fraction) in ``cases``."""
+    each (k_e [N/m], robust.pi_damping_fraction) in ``cases``, with the PI integral
+    (``integral_ratio`` 5; the default has none since iteration 8) whose wind-up is held."""
     runs = [
         BatchRun(
             controller=AdaptiveVariableImpedance(
                 impedance=ImpedanceParams(damping=400.0, max_velocity=0.05),
-                robust=RobustDefaults(pi_damping_fraction=fraction),
+                robust=RobustDefaults(pi_damping_fraction=fraction, integral_ratio=5.0),
                 estimator=CELL_ESTIMATOR,
             ),
             environment=ReducedEnvironment(
@@ -217,7 +218,7 @@ def test_batch_equals_the_diagram_through_the_clamp_and_the_held_integral() -> N
     """The batch engine holds J on the same samples as the diagram (1e-12 N)."""
     controller = AdaptiveVariableImpedance(
         impedance=ImpedanceParams(damping=400.0, max_velocity=0.05),
-        robust=RobustDefaults(pi_damping_fraction=1.0),
+        robust=RobustDefaults(pi_damping_fraction=1.0, integral_ratio=5.0),
     )
     environment = ReducedEnvironment(
         stiffness=Schedule.constant(460.0), desired_force=Schedule.constant(F_D)

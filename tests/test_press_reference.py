@@ -102,7 +102,7 @@ def test_known_moving_surfaces_hold_contact_and_the_steady_state_of_ic() -> None
     1 mm/s; k_e 500-1e5 N/m, b_d 10-1000, f_d 1-50 N, noise up to 0.1 N, delay up to 5 ms,
     lag up to 10 ms): AVIC never loses contact in the last 20 % and its true-force
     steady-state error is within 0.2 % of f_d of IC's in every draw; on x_c 10 of these 40
-    missed. (``docs/known_surface_draws.py``, with noise up to 0.3 N and k_e from 50 N/m:
+    missed. (``docs/random_draws.py --surface known``, noise up to 0.3 N and k_e from 50 N/m:
     37 of 300 on x_c, 5 now, all under 0.3 N of noise: README.)"""
     rng = np.random.default_rng(20261215)
     scenarios = []

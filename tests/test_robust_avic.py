@@ -13,6 +13,8 @@ import pytest
 from pydrake.common import RandomGenerator
 from pydrake.systems.analysis import Simulator
 
+from avic_drake.batch import simulate_batch
+from avic_drake.batch_inputs import BatchRun
 from avic_drake.control.config import AdaptiveVariableImpedance, ConstantImpedance
 from avic_drake.control.errors import ControllerConfigError
 from avic_drake.control.impedance import ImpedanceParams
@@ -130,9 +132,14 @@ def test_scheduled_pi_is_stable_where_the_paper_gains_are_not() -> None:
 
 
 def test_scheduled_start_case_is_stable_but_exempt_from_the_decay_floor() -> None:
-    """The start k̂_e = k_max on a soft surface is slow (decay < 0.05 1/s) but stable; a
-    steady case (k̂_e = k_e) must meet the floor."""
-    margins = check_controller(_robust(400.0), stiffnesses=[50.0])
+    """With the PI integral on (``robust.integral_ratio`` 5), the start k̂_e = k_max on a
+    soft surface is slow (decay < 0.05 1/s) but stable; a steady case (k̂_e = k_e) must meet
+    the floor."""
+    config = _robust(400.0)
+    config = dataclasses.replace(
+        config, robust=dataclasses.replace(config.robust, integral_ratio=5.0)
+    )
+    margins = check_controller(config, stiffnesses=[50.0])
     start = [m for m in margins if m.mode == "PI start"][0]
     steady = [m for m in margins if m.mode == "PI"][0]
     assert start.transient and start.stable and start.decay_rate < 0.05
@@ -178,17 +185,21 @@ def test_scheduled_config_fields_are_validated() -> None:
 
 def test_noise_capped_pi_leaves_no_tail_above_ic() -> None:
     """b_d 400, σ 0.3 N, k̂_e not identified: the noise caps the PI crossover near IC's own
-    k_e / b_d. With the integral zero at ω_c / 5 (before) the loop left a slow overshooting
-    tail, true-force ss error up to 2x IC's at 4 s; with ω_c / 20 (the default) it is within
-    0.2 % f_d of IC's on every seed. (Since iteration 6's entry band ε - h, ω_c / 5 misses
-    the bar on 2 of the 3 seeds, not 3: measured 0.080, 0.089, 0.040 N against 0.073,
-    0.067, 0.061.)"""
-    robust = _robust(400.0)
+    k_e / b_d. With the integral on (``integral_ratio`` 5) and its zero at ω_c / 5 there
+    (before iteration 3) the loop left a slow overshooting tail, true-force ss error up to
+    2x IC's at 4 s; with ω_c / 20 (``noise_integral_ratio``) it is within 0.2 % f_d of IC's
+    on every seed, and so is the default without the integral (iteration 8). (Since
+    iteration 6's entry band ε - h, ω_c / 5 misses the bar on 2 of the 3 seeds, not 3:
+    measured 0.080, 0.089, 0.040 N against 0.073, 0.067, 0.061.)"""
+    default = _robust(400.0)
     # The regime where the noise cap holds from the first PI entry: k̂_e never identified
     # (iteration 4 identifies this press, tests/test_identified_pi.py).
+    default = dataclasses.replace(
+        default,
+        estimator=dataclasses.replace(default.estimator, identified_tolerance=0.0, level_window=0),
+    )
     robust = dataclasses.replace(
-        robust,
-        estimator=dataclasses.replace(robust.estimator, identified_tolerance=0.0, level_window=0),
+        default, robust=dataclasses.replace(default.robust, integral_ratio=5.0)
     )
     before = dataclasses.replace(
         robust, robust=dataclasses.replace(robust.robust, noise_integral_ratio=5.0)
@@ -197,8 +208,41 @@ def test_noise_capped_pi_leaves_no_tail_above_ic() -> None:
     for seed in (1, 2, 3):
         bar = _late_error(0.3, 0.0, seed, ConstantImpedance()) + 0.002 * 5.0
         assert _late_error(0.3, 0.0, seed, robust) <= bar, seed
+        assert _late_error(0.3, 0.0, seed, default) <= bar, seed
         missed += _late_error(0.3, 0.0, seed, before) > bar
     assert missed >= 2
+
+
+def test_no_integral_before_identification() -> None:
+    """Iteration 8's default ``integral_ratio`` 0. A random draw: b_d 1000, a 10x step down
+    7.8e4 -> 7.8e3 N/m at 2 s, f_d 1.06 N, 0.3 N noise behind a 10 ms lag (never
+    identified). With the integral (ratio 5) the stale k̂_e puts the true crossover near its
+    zero: it winds up, the force overshoots to 1.78 N and the true-force steady-state error
+    of the worst segment (summary.py: mean |f - f_d| over each segment's last 20 %) is
+    0.354 N against IC's 0.044; without it 0.030 N, within 0.2 % f_d of IC's. (In the last
+    segment alone IC's is 0.011: AVIC's loop on the stale k̂_e is still the slower there.)"""
+    environment = ReducedEnvironment(
+        stiffness=Schedule(times=[0.0, 2.0], values=[78365.2261, 7836.5226]),
+        desired_force=Schedule.constant(1.0592),
+    )
+    sensor = SensorParams(noise_std=0.3, lag_time_constant=0.01)
+    impedance = ImpedanceParams(mass=1.0, damping=1000.0)
+    default = AdaptiveVariableImpedance(name="AVIC", impedance=impedance)
+    integral = dataclasses.replace(
+        default, robust=dataclasses.replace(default.robust, integral_ratio=5.0)
+    )
+    runs = [
+        BatchRun(controller=c, environment=environment, sensor=sensor, random_seed=18)
+        for c in (ConstantImpedance(name="IC", impedance=impedance), default, integral)
+    ]
+    force = simulate_batch(runs, duration=4.0).columns["contact_force"]
+    segments = (slice(1600, 2000), slice(3600, 4001))
+    ic, without, wound = (
+        max(float(np.mean(np.abs(force[i, s] - 1.0592))) for s in segments) for i in range(3)
+    )
+    assert without <= ic + 0.002 * 1.0592
+    assert wound > 5.0 * ic
+    assert force[2, 2000:].max() > 1.5 * 1.0592 > force[1, 2000:].max()
 
 
 @pytest.mark.parametrize("seed", [1, 2])

@@ -59,7 +59,8 @@ DRAWS = {
 }
 
 
-def _run(draw):
+def _run(draw, **robust):
+    """IC and AVIC (defaults, or with the ``robust`` rules overridden) on one draw."""
     bd, k1, k2, fd1, fd2, noise, delay, lag, seed = draw
     env = ReducedEnvironment(
         stiffness=Schedule(times=[0.0, 2.0], values=[k1, k2]),
@@ -71,7 +72,9 @@ def _run(draw):
         BatchRun(controller=c, environment=env, sensor=sensor, random_seed=seed)
         for c in (
             ConstantImpedance(name="IC", impedance=impedance),
-            AdaptiveVariableImpedance(name="AVIC", impedance=impedance),
+            AdaptiveVariableImpedance(
+                name="AVIC", impedance=impedance, robust=RobustDefaults(**robust)
+            ),
         )
     ]
     return simulate_batch(runs, duration=4.0).columns
@@ -239,11 +242,13 @@ def test_the_long_fit_stops_when_the_press_stops(monkeypatch) -> None:
     behind 5 ms delay + 5 ms lag read the loop's micro-motion as a 24x softer surface
     (k̂_e 157 on 3822 N/m): contact lost, then 2.8 N on f_d 1.7 N, 2.29 N peak-to-peak in
     the last 0.8 s. Stopped when the press stops: 0.08 N (iteration 5: 0.06; IC, unstable
-    there: 12.9)."""
+    there: 12.9). Measured with the PI integral of iteration 6 (``integral_ratio`` 5);
+    without it (the default since iteration 8) the fit running on costs 0.37 N."""
     draw = (10.0, 38225.6243, 3822.5624, 1.6992, 1.6992, 0.1, 0.005, 0.005, 99)
     assert _verdict(_run(draw))["peak_to_peak"] < 0.3
+    assert _verdict(_run(draw, integral_ratio=5.0))["peak_to_peak"] < 0.3
     monkeypatch.setattr(stiffness_estimator, "LEVEL_PRESS_DEPTH", 0.0)
-    assert _verdict(_run(draw))["peak_to_peak"] > 1.0
+    assert _verdict(_run(draw, integral_ratio=5.0))["peak_to_peak"] > 1.0
 
 
 def _contact_after_free_space(monkeypatch, off: bool) -> float:

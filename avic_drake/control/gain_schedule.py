@@ -14,8 +14,16 @@ rule in the quantities it acts on; ``docs/robust_avic.md`` gives the measurement
   ``noise_integral_ratio`` (20): the k_d = 0 impedance already integrates e_f (zero
   steady-state error to a force step without k_i), and with ω_c capped near IC's k̂_e / b_d
   (below) an integral zero at ω_c / 5 left a slow overshooting tail, true-force
-  steady-state error 2-3x IC's after 4 s (``tests/test_robust_avic.py``). ω_c is the
-  smallest of
+  steady-state error 2-3x IC's after 4 s (``tests/test_robust_avic.py``). **No integral
+  before identification** (iteration 8, the default ``integral_ratio`` 0): the scheduled
+  zero is relative to ω_c, but until k̂_e is identified the true crossover is ω_c k_e / k̂_e,
+  which a stale k̂_e puts near or below the zero: after a 10x step down (7.8e4 -> 7.8e3
+  N/m, f_d 1.06 N, 0.3 N noise, 10 ms lag, b_d 1000) the integral wound up and the force
+  overshot to 1.78 N, true-force steady-state error 0.354 N against IC's 0.044
+  (``tests/test_robust_avic.py::test_no_integral_before_identification``). Random draws
+  that miss a bar: 17 -> 10 of 840 flat, 5 -> 4 of 300 known moving surfaces; the matrix
+  does not move (its runs reach the identified mode, P only already). A ratio > 1 restores
+  the integral with the rules here. ω_c is the smallest of
     - ``damping_ratio_limit`` · b_d / m_d (the impedance pair m s² + b s + κ keeps
       ζ = 1 / (2 sqrt(that fraction)), 0.5 -> ζ = 0.71),
     - ``delay_limit`` / T_d (phase lost to the dead time at ω_c),
@@ -59,7 +67,8 @@ rule in the quantities it acts on; ``docs/robust_avic.md`` gives the measurement
   state passes no more noise than IC while the transient is fast. In both, never weaker
   than IC (1 + k_p >= 1: ke_1e5 1.10x -> 1.05x IC's IAE) (:func:`identified_pi`). A
   deviation from Eq. 21, which switches on |e_f| alone, and from Eq. 20's integral.
-* **Integral across excursions.** The PI integral is kept as a force J = k_i ∫e_f
+* **Integral across excursions** (with ``integral_ratio`` > 1; the default 0 has none).
+  The PI integral is kept as a force J = k_i ∫e_f
   (J(k+1) = J + T k_i(k) e_f(k)), so a change of the scheduled k_i does not bump u, and
   it is carried through fuzzy excursions (``PiParams.integral_on_entry = "carry"``).
 """
@@ -101,9 +110,12 @@ class RobustDefaults:
     # ω_c ≤ this / T_d [rad]: phase lost to the loop's dead time at crossover.
     delay_limit: float = 0.3
     # ω_i = ω_c / this [-]: integral zero below crossover (also keeps Routh R4); > 1, or
-    # 0: no integral in PI mode (k_i = 0, J = 0; the k_d = 0 impedance integrates e_f
-    # itself, type 1 in force), as the cell AVIC runs (README "The reference that moves on").
-    integral_ratio: float = 5.0
+    # 0 (the default since iteration 8): no integral in PI mode (k_i = 0, J = 0; the
+    # k_d = 0 impedance integrates e_f itself, type 1 in force). Before identification
+    # k̂_e may be wrong by the prior's range, and the true crossover ω_c k_e / k̂_e then
+    # sits near the zero ω_c / r: a stale k̂_e after a 10x step down overshot f_d by 68 %
+    # (module docstring, "No integral before identification").
+    integral_ratio: float = 0.0
     # ω_i = ω_c / this where the noise cap lowers ω_c [-] (> 1): the integral zero then
     # sits further down (module docstring).
     noise_integral_ratio: float = 20.0

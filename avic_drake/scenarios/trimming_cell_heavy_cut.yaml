@@ -51,7 +51,8 @@ controllers:
     # The pad lags x_c by ~10 ms in contact: T_d allows for it. The reference moves on to
     # x̂_e after contact: damp the commanded velocity, not ė alone; with no ramp left to
     # reject, PI mode runs without the integral, which overshot f_d from below
-    # (README "The reference that moves on, and the pad that lags x_c").
+    # (README "The reference that moves on, and the pad that lags x_c"; integral_ratio 0 is
+    # the default since iteration 8, kept explicit here).
     robust: {pi_damping_fraction: 1.0, position_lag: 0.01, integral_ratio: 0.0}
     damp_reference_velocity: true
     # The estimator as measured for the cell (README): iteration 4's identified PI mode and
