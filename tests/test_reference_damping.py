@@ -168,7 +168,8 @@ def test_integral_ratio_zero_runs_pi_mode_without_the_integral() -> None:
     args["noise_std"] = 0.0
     _, _, ki = scheduled_pi(off, stiffness=2500.0, **args)
     assert ki == 0.0
-    _, _, ki_on = scheduled_pi(RobustDefaults(), stiffness=2500.0, **args)
+    assert RobustDefaults().integral_ratio == 0.0  # the default since iteration 8
+    _, _, ki_on = scheduled_pi(RobustDefaults(integral_ratio=5.0), stiffness=2500.0, **args)
     assert ki_on > 0
     mixed = RobustDefaults(integral_ratio=np.array([0.0, 5.0]))
     _, _, kis = scheduled_pi(mixed, stiffness=np.array([2500.0, 2500.0]), **args)
