@@ -16,6 +16,7 @@ import dataclasses
 import numpy as np
 import pytest
 
+import avic_drake.control.stiffness_estimator as stiffness_estimator
 from avic_drake.batch import simulate_batch
 from avic_drake.batch_inputs import BatchRun
 from avic_drake.control.config import AdaptiveVariableImpedance, ConstantImpedance
@@ -262,3 +263,35 @@ def test_diagram_equals_the_batch_engine_in_the_identified_mode() -> None:
     np.testing.assert_allclose(diagram["contact_force"], batch["contact_force"][0], atol=1e-9)
     np.testing.assert_array_equal(diagram["mode"], batch["mode"][0])
     assert int(np.sum(np.diff(diagram["mode"]) != 0)) == 1
+
+
+def test_an_expired_level_fit_starts_again_until_the_press_is_identified(monkeypatch) -> None:
+    """Iteration 9 (``LEVEL_RETRY``): a slow noisy press of a soft surface (b_d 30, 85 N/m,
+    f_d 1.42 N, 0.3 N noise, 2 ms delay + 5 ms lag; a random draw of docs/random_draws.py).
+    The conservative start moves at 0.8 mm/s; the first level window saw 0.02 N of the
+    spring under 0.3 N of noise and ended without a result, and k̂_e stayed at k_max: 0.26 N
+    after 4 s. Started again, a later fit identifies the surface (at 2.9 s) and the press
+    ends: mean |f - f_d| over the last 0.8 s below 2 % of f_d (measured 0.023 N; IC's
+    0.009: the draw still misses the steady-state bar, late)."""
+    impedance = ImpedanceParams(mass=1.0, damping=30.0)
+    environment = ReducedEnvironment(
+        stiffness=Schedule.constant(84.5354), desired_force=Schedule.constant(1.4216)
+    )
+    sensor = SensorParams(noise_std=0.3, delay=0.002, lag_time_constant=0.005)
+
+    def run() -> np.ndarray:
+        runs = [
+            BatchRun(controller=c, environment=environment, sensor=sensor, random_seed=112)
+            for c in (
+                ConstantImpedance(name="IC", impedance=impedance),
+                AdaptiveVariableImpedance(name="AVIC", impedance=impedance),
+            )
+        ]
+        return simulate_batch(runs, duration=4.0).columns
+
+    columns = run()
+    force, mode = columns["contact_force"], columns["mode"]
+    assert float(np.abs(force[1, 3200:] - 1.4216).mean()) < 0.02 * 1.4216
+    assert (mode[1] == 2).any()
+    monkeypatch.setattr(stiffness_estimator, "LEVEL_RETRY", False)
+    assert run()["contact_force"][1, -1] < 0.3

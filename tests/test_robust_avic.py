@@ -13,6 +13,7 @@ import pytest
 from pydrake.common import RandomGenerator
 from pydrake.systems.analysis import Simulator
 
+import avic_drake.control.stiffness_estimator as stiffness_estimator
 from avic_drake.batch import simulate_batch
 from avic_drake.batch_inputs import BatchRun
 from avic_drake.control.config import AdaptiveVariableImpedance, ConstantImpedance
@@ -213,14 +214,19 @@ def test_noise_capped_pi_leaves_no_tail_above_ic() -> None:
     assert missed >= 2
 
 
-def test_no_integral_before_identification() -> None:
+def test_no_integral_before_identification(monkeypatch) -> None:
     """Iteration 8's default ``integral_ratio`` 0. A random draw: b_d 1000, a 10x step down
     7.8e4 -> 7.8e3 N/m at 2 s, f_d 1.06 N, 0.3 N noise behind a 10 ms lag (never
     identified). With the integral (ratio 5) the stale k̂_e puts the true crossover near its
     zero: it winds up, the force overshoots to 1.78 N and the true-force steady-state error
     of the worst segment (summary.py: mean |f - f_d| over each segment's last 20 %) is
     0.354 N against IC's 0.044; without it 0.030 N, within 0.2 % f_d of IC's. (In the last
-    segment alone IC's is 0.011: AVIC's loop on the stale k̂_e is still the slower there.)"""
+    segment alone IC's is 0.011: AVIC's loop on the stale k̂_e is still the slower there.)
+    Measured without iteration 9's retry of an expired level fit, which identifies this
+    draw in time; with it, another draw (b_d 400, 3599 N/m, f_d 2.44 -> 0.73 N at 2 s,
+    0.3 N noise) still misses the bar with the integral (0.035 N, IC 0.019) and meets it
+    without."""
+    monkeypatch.setattr(stiffness_estimator, "LEVEL_RETRY", False)
     environment = ReducedEnvironment(
         stiffness=Schedule(times=[0.0, 2.0], values=[78365.2261, 7836.5226]),
         desired_force=Schedule.constant(1.0592),
@@ -243,6 +249,28 @@ def test_no_integral_before_identification() -> None:
     assert without <= ic + 0.002 * 1.0592
     assert wound > 5.0 * ic
     assert force[2, 2000:].max() > 1.5 * 1.0592 > force[1, 2000:].max()
+
+    monkeypatch.setattr(stiffness_estimator, "LEVEL_RETRY", True)
+    environment = ReducedEnvironment(
+        stiffness=Schedule.constant(3598.9045700417582),
+        desired_force=Schedule(times=[0.0, 2.0], values=[2.4447129845086053, 0.7334138953525816]),
+    )
+    sensor = SensorParams(noise_std=0.3)
+    impedance = ImpedanceParams(mass=1.0, damping=400.0)
+    default = AdaptiveVariableImpedance(name="AVIC", impedance=impedance)
+    integral = dataclasses.replace(
+        default, robust=dataclasses.replace(default.robust, integral_ratio=5.0)
+    )
+    runs = [
+        BatchRun(controller=c, environment=environment, sensor=sensor, random_seed=68)
+        for c in (ConstantImpedance(name="IC", impedance=impedance), default, integral)
+    ]
+    columns = simulate_batch(runs, duration=4.0).columns
+    force, f_d = columns["contact_force"], columns["desired_force"]
+    ic, without, wound = (
+        max(float(np.mean(np.abs(force[i, s] - f_d[i, s]))) for s in segments) for i in range(3)
+    )
+    assert without <= ic + 0.002 * 2.4447 < wound
 
 
 @pytest.mark.parametrize("seed", [1, 2])

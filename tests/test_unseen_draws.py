@@ -242,12 +242,14 @@ def test_the_long_fit_stops_when_the_press_stops(monkeypatch) -> None:
     behind 5 ms delay + 5 ms lag read the loop's micro-motion as a 24x softer surface
     (k̂_e 157 on 3822 N/m): contact lost, then 2.8 N on f_d 1.7 N, 2.29 N peak-to-peak in
     the last 0.8 s. Stopped when the press stops: 0.08 N (iteration 5: 0.06; IC, unstable
-    there: 12.9). Measured with the PI integral of iteration 6 (``integral_ratio`` 5);
-    without it (the default since iteration 8) the fit running on costs 0.37 N."""
+    there: 12.9). Measured with the PI integral of iteration 6 (``integral_ratio`` 5) and
+    without iteration 9's retry of an expired fit; without the integral (the default since
+    iteration 8) the fit running on cost 0.37 N."""
     draw = (10.0, 38225.6243, 3822.5624, 1.6992, 1.6992, 0.1, 0.005, 0.005, 99)
     assert _verdict(_run(draw))["peak_to_peak"] < 0.3
     assert _verdict(_run(draw, integral_ratio=5.0))["peak_to_peak"] < 0.3
     monkeypatch.setattr(stiffness_estimator, "LEVEL_PRESS_DEPTH", 0.0)
+    monkeypatch.setattr(stiffness_estimator, "LEVEL_RETRY", False)  # iteration 6's estimator
     assert _verdict(_run(draw, integral_ratio=5.0))["peak_to_peak"] > 1.0
 
 

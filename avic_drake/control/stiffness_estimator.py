@@ -96,7 +96,11 @@ un-excited bound below cut k̂_e from 1e4 to 157 N/m on a 5e4 N/m surface in one
   and restarts at 3 (a window begun on free-space noise that then met the surface is a
   convex hinge, whose line passes below zero at x_0), it waits 3 latencies after a jump,
   and past ``level_window`` it runs on (to 10 windows) while its mean force shows contact
-  and the press still deepens.
+  and the press still deepens. Iteration 9: a fit that ends so without a result while
+  k̂_e is still unidentified waits for the next start instead of stopping for good
+  (``LEVEL_RETRY``): a slow noisy press is seen by a later window whose force has risen
+  (85 N/m, 0.3 N noise, 2 ms delay + 5 ms lag: identified at 2.9 s, where k̂_e stayed at
+  k_max for the whole 4 s; ``tests/test_identified_pi.py``).
   Bias it does not remove: a surface that moves during the press (1 mm at 0.5 Hz moves
   about 0.3 mm in a 200 ms press), and a lag modelled as a pure delay (exact on a ramp).
 - **Bounded** (iteration 5, :func:`level_bounded`). While the level fit still runs, past
@@ -300,6 +304,8 @@ LEVEL_WINDOW_LIMIT = 10.0
 LEVEL_PRESS_DEPTH = 1.5
 #: After a jump the level fit restarts only this many latencies n later (iteration 6).
 LEVEL_JUMP_WAIT = 3.0
+#: A fit that expires without a result while k̂_e is unidentified starts again (iteration 9).
+LEVEL_RETRY = True
 #: An increment updates k̂_e only where k_max |Δx| is at least this fraction of the gate:
 #: the motion, not the noise, must have moved the force (iteration 6).
 EXCITATION_MOTION = 0.5
@@ -648,6 +654,21 @@ def step_columns(params: StiffnessEstimatorParams, columns: list, y: Real, x: Re
         logical_not(pressing_on) | (samples >= LEVEL_WINDOW_LIMIT * params.level_window)
     )
     done = done | (fitting & expired)
+    # A fit that expires without a result while k̂_e is still unidentified starts again
+    # (iteration 9, LEVEL_RETRY): under heavy noise a slow press's first window sees too
+    # little of the spring, and k̂_e stayed at k_max for the whole press (85 N/m at 0.3 N:
+    # 0.26 N of 1.42 after 4 s). Not where identification is off (identified_tolerance 0).
+    retry = (
+        fitting
+        & expired
+        & logical_not(level_ok)
+        & logical_not(increment_ok)
+        & (params.identified_tolerance > 0)
+        & LEVEL_RETRY
+    )
+    restart = restart | retry
+    done = done & logical_not(retry)
+    samples = where(retry, 0.0, samples)
     phase = where(start, 1.0, where(done, 2.0, where(restart, 0.0, phase)))
     # Bounded PI: while the fit still runs its upper bound is k̂_e (it may raise k̂_e).
     bounded = level_bounded(params, phase, samples, lk, p00, count, fit_sigma, lc, p11)
