@@ -1,5 +1,5 @@
-"""The press measured against a reference that tracks the surface (README "The press
-measured against the surface").
+"""The press measured against a reference that tracks the surface (README "Iteration 7:
+the press measured against the surface").
 
 On the reduced plant x_r = x̂_e(t) + δx_e: with ``reference_follows_surface`` it moves with
 a known curved or drifting surface. The stiffness estimator used to read the commanded x_c,

@@ -21,8 +21,9 @@ rule in the quantities it acts on; ``docs/robust_avic.md`` gives the measurement
   N/m, f_d 1.06 N, 0.3 N noise, 10 ms lag, b_d 1000) the integral wound up and the force
   overshot to 1.78 N, true-force steady-state error 0.354 N against IC's 0.044
   (``tests/test_robust_avic.py::test_no_integral_before_identification``). Random draws
-  that miss a bar: 17 -> 10 of 840 flat, 5 -> 4 of 300 known moving surfaces; the matrix
-  does not move (its runs reach the identified mode, P only already). A ratio > 1 restores
+  that miss a bar (``docs/random_draws.py``): 18 -> 11 of 960 flat, 5 -> 4 of 300 known
+  moving surfaces; the matrix does not move (its runs reach the identified mode, P only
+  already). A ratio > 1 restores
   the integral with the rules here. ω_c is the smallest of
     - ``damping_ratio_limit`` · b_d / m_d (the impedance pair m s² + b s + κ keeps
       ζ = 1 / (2 sqrt(that fraction)), 0.5 -> ζ = 0.71),

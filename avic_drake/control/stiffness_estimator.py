@@ -34,7 +34,7 @@ surface (the reduced plant, x_r = x̂_e(t) + δx_e) the position is e_x = x_c - 
 so the known motion of the surface drops out too: on x_c, a pad that follows a known
 receding surface at constant force looked like a deep press with no force, and the
 un-excited bound below cut k̂_e from 1e4 to 157 N/m on a 5e4 N/m surface in one sample
-(README "The press measured against the surface"). Three additions make it robust:
+(README "Iteration 7: the press measured against the surface"). Three additions make it robust:
 
 - **Persistent-excitation gate.** An update is made only once the force has moved from
   the anchor by more than max(``excitation`` · √2 σ̂, ``relative_excitation`` · |y|),
@@ -668,7 +668,6 @@ def step_columns(params: StiffnessEstimatorParams, columns: list, y: Real, x: Re
     )
     restart = restart | retry
     done = done & logical_not(retry)
-    samples = where(retry, 0.0, samples)
     phase = where(start, 1.0, where(done, 2.0, where(restart, 0.0, phase)))
     # Bounded PI: while the fit still runs its upper bound is k̂_e (it may raise k̂_e).
     bounded = level_bounded(params, phase, samples, lk, p00, count, fit_sigma, lc, p11)

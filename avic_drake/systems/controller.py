@@ -58,7 +58,7 @@ def MakeForceController(
     ``reference_tracks_surface`` is the plant's word that x_r is its estimate of the surface
     (the reduced plant: x̂_e(t) + δx_e, moving with a known surface): the estimator then
     measures the press on e_x = x_c - x_r, so the surface's known motion is not read as
-    stiffness (README "The press measured against the surface"). False (the cell, whose
+    stiffness (README "Iteration 7: the press measured against the surface"). False (the cell, whose
     reference is the supervisor's path into a surface at rest): on x_c.
     ControllerConfigError if ``config`` or ``period`` (finite, in (0, 0.01] s) breaks a rule.
     """
