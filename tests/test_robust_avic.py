@@ -227,50 +227,42 @@ def test_no_integral_before_identification(monkeypatch) -> None:
     0.3 N noise) still misses the bar with the integral (0.035 N, IC 0.019) and meets it
     without."""
     monkeypatch.setattr(stiffness_estimator, "LEVEL_RETRY", False)
-    environment = ReducedEnvironment(
-        stiffness=Schedule(times=[0.0, 2.0], values=[78365.2261, 7836.5226]),
-        desired_force=Schedule.constant(1.0592),
-    )
+    stiffness = Schedule(times=[0.0, 2.0], values=[78365.2261, 7836.5226])
+    environment = ReducedEnvironment(stiffness=stiffness, desired_force=Schedule.constant(1.0592))
     sensor = SensorParams(noise_std=0.3, lag_time_constant=0.01)
-    impedance = ImpedanceParams(mass=1.0, damping=1000.0)
-    default = AdaptiveVariableImpedance(name="AVIC", impedance=impedance)
-    integral = dataclasses.replace(
-        default, robust=dataclasses.replace(default.robust, integral_ratio=5.0)
-    )
-    runs = [
-        BatchRun(controller=c, environment=environment, sensor=sensor, random_seed=18)
-        for c in (ConstantImpedance(name="IC", impedance=impedance), default, integral)
-    ]
-    force = simulate_batch(runs, duration=4.0).columns["contact_force"]
-    segments = (slice(1600, 2000), slice(3600, 4001))
-    ic, without, wound = (
-        max(float(np.mean(np.abs(force[i, s] - 1.0592))) for s in segments) for i in range(3)
-    )
+    force, (ic, without, wound) = _integral_runs(environment, sensor, 1000.0, seed=18)
     assert without <= ic + 0.002 * 1.0592
     assert wound > 5.0 * ic
     assert force[2, 2000:].max() > 1.5 * 1.0592 > force[1, 2000:].max()
 
     monkeypatch.setattr(stiffness_estimator, "LEVEL_RETRY", True)
+    desired = Schedule(times=[0.0, 2.0], values=[2.4447129845086053, 0.7334138953525816])
     environment = ReducedEnvironment(
-        stiffness=Schedule.constant(3598.9045700417582),
-        desired_force=Schedule(times=[0.0, 2.0], values=[2.4447129845086053, 0.7334138953525816]),
+        stiffness=Schedule.constant(3598.9045700417582), desired_force=desired
     )
-    sensor = SensorParams(noise_std=0.3)
-    impedance = ImpedanceParams(mass=1.0, damping=400.0)
+    _, (ic, without, wound) = _integral_runs(environment, SensorParams(noise_std=0.3), 400.0, 68)
+    assert without <= ic + 0.002 * 2.4447 < wound
+
+
+def _integral_runs(environment, sensor, damping: float, seed: int):
+    """IC, AVIC and AVIC with the integral (ratio 5) on one draw: the contact force and each
+    run's worst-segment steady-state error (mean |f - f_d| over 1.6-2 s and 3.6-4 s)."""
+    impedance = ImpedanceParams(mass=1.0, damping=damping)
     default = AdaptiveVariableImpedance(name="AVIC", impedance=impedance)
     integral = dataclasses.replace(
         default, robust=dataclasses.replace(default.robust, integral_ratio=5.0)
     )
     runs = [
-        BatchRun(controller=c, environment=environment, sensor=sensor, random_seed=68)
+        BatchRun(controller=c, environment=environment, sensor=sensor, random_seed=seed)
         for c in (ConstantImpedance(name="IC", impedance=impedance), default, integral)
     ]
     columns = simulate_batch(runs, duration=4.0).columns
     force, f_d = columns["contact_force"], columns["desired_force"]
-    ic, without, wound = (
+    segments = (slice(1600, 2000), slice(3600, 4001))
+    errors = [
         max(float(np.mean(np.abs(force[i, s] - f_d[i, s]))) for s in segments) for i in range(3)
-    )
-    assert without <= ic + 0.002 * 2.4447 < wound
+    ]
+    return force, errors
 
 
 @pytest.mark.parametrize("seed", [1, 2])
