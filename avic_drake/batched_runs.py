@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -56,9 +57,13 @@ from avic_drake.tasks import (
     task_scenario,
 )
 
+if TYPE_CHECKING:
+    from avic_drake.simulation import ControllerRun
+
 __all__ = [
     "BATCH_MEMORY_BYTES",
     "batched_chunk_size",
+    "controller_run",
     "is_batchable",
     "simulate_tasks_batched",
 ]
@@ -159,12 +164,36 @@ def simulate_tasks_batched(tasks: list[RunTask]) -> list[RunResult]:
     return [result for results in per_task for result in results]
 
 
+def controller_run(
+    scenario: Scenario, slot: int, columns: dict[str, np.ndarray], wall: float = 0.0
+) -> ControllerRun:
+    """The :class:`~avic_drake.simulation.ControllerRun` of controller ``slot`` of a
+    reduced-plant scenario from its batch log columns (``BatchResult.run_columns``), with
+    the segments the diagram run gives it, so that :func:`~avic_drake.summary.summarize_run`
+    judges a batched run as it judges a diagram run."""
+    from avic_drake.simulation import ControllerRun, ElementRun
+
+    duration = scenario.duration
+    segments = segments_metrics(
+        columns["time"],
+        columns["measured_force"],
+        columns["desired_force"],
+        scenario.environment.segment_times(duration),
+        duration,
+    )
+    return ControllerRun(
+        name=scenario.controllers[slot].name,
+        columns=columns,
+        elements=[ElementRun("element", "", segments)],
+        wall_time=wall,
+        real_time_factor=duration / wall if wall > 0 else math.inf,
+    )
+
+
 def _result(
     task: RunTask, scenario: Scenario, slot: int, columns: dict[str, np.ndarray], wall: float
 ) -> RunResult:
     """The RunResult simulate_tasks gives for this run (module docstring)."""
-    from avic_drake.simulation import ControllerRun, ElementRun
-
     controller = scenario.controllers[slot]
     environment = scenario.environment
     parameters = dict(task.parameters)
@@ -176,27 +205,13 @@ def _result(
             controller.name, violation.time, violation.signal, violation.value, violation.limit
         )
         return diverged_result(task, scenario, controller.name, parameters, error)
-    duration = scenario.duration
-    segments = segments_metrics(
-        t,
-        columns["measured_force"],
-        columns["desired_force"],
-        environment.segment_times(duration),
-        duration,
-    )
-    run = ControllerRun(
-        name=controller.name,
-        columns=columns,
-        elements=[ElementRun("element", "", segments)],
-        wall_time=wall,
-        real_time_factor=duration / wall if wall > 0 else math.inf,
-    )
+    run = controller_run(scenario, slot, columns, wall)
     return RunResult(
         label=task.label,
         controller=controller.name,
         parameters=parameters,
         seed=scenario.random_seed,
-        segments=segments,
+        segments=run.elements[0].segments,
         summary=summarize_run(run),
         wall_time=wall,
         digest=run_digest(columns),

@@ -10,25 +10,30 @@ f_d log-uniform in [1, 50] N with a step at 2 s by x1, x1, x3 or x0.3, sensor no
 x_e(t) = A sin(2π f t) + v t with A in {0.5, 1, 2} mm, f in {0.25, 0.5, 1} Hz, v in
 {0, 0, 1, -1} mm/s that the reference follows, or not (README "Iteration 7"). A draw is bad
 if AVIC is not finite or above 20 max f_d + 10 N, switches mode more than 10 times, loses
-contact in the last 20 % (moving surfaces), or its true-force steady-state error (the worst
-segment's mean |f - f_d| over its last 20 %) is more than 0.2 % of max f_d above IC's.
-Prints the bad draws and the counts per seed, and how many runs of each controller are not
-stable by summary.py's rule (bounded; in the last 20 % no mode switch and no contact loss).
+contact in the last 20 % of its last segment, or its true-force steady-state error (the
+worst segment's mean |f - f_d| over its last 20 %) is more than 0.2 % of max f_d above
+IC's. Every figure is :func:`~avic_drake.summary.summarize_run`'s, on the segments a diagram
+run has (``batched_runs.controller_run``). Prints the bad draws and the counts per seed,
+and how many runs of each controller are not stable by summary.py's rule (bounded; in the
+last 20 % of the last segment no mode switch and no contact loss).
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 
 import numpy as np
 
 from avic_drake.batch import simulate_batch
 from avic_drake.batch_inputs import runs_from_scenario
+from avic_drake.batched_runs import controller_run
 from avic_drake.control.config import AdaptiveVariableImpedance, ConstantImpedance
 from avic_drake.control.impedance import ImpedanceParams
 from avic_drake.plants.reduced import ReducedEnvironment, SurfaceMotion
 from avic_drake.scenario import Scenario
 from avic_drake.schedule import Schedule
+from avic_drake.summary import FORCE_BOUND_FACTOR, FORCE_BOUND_OFFSET, summarize_run
 from avic_drake.systems.sensor import SensorParams
 
 DURATION = 4.0
@@ -105,8 +110,6 @@ def main() -> None:
     args = parser.parse_args()
     flat = args.surface == "flat"
     count = args.draws or (120 if flat else 100)
-    # The steady-state segments: before and after the steps at 2 s, or the last 20 %.
-    segments = (slice(1600, 2000), slice(3600, 4001)) if flat else (slice(3200, 4001),)
     total_bad = total_peaks = 0
     unstable = np.zeros(2, int)
     for seed in args.seeds:
@@ -115,39 +118,32 @@ def main() -> None:
         else:
             cases = surface_draws(seed, count, known=args.surface == "known")
         runs = [run for scenario in cases for run in runs_from_scenario(scenario)]
-        columns = simulate_batch(runs, duration=DURATION).columns
-        force, desired, mode = (columns[k] for k in ("contact_force", "desired_force", "mode"))
+        batch = simulate_batch(runs, duration=DURATION)
         bad, peaks, iae = 0, 0, np.zeros(2)
         for i, scenario in enumerate(cases):
             environment, sensor = scenario.environment, scenario.sensor
             f_max = max(environment.desired_force.values)
-            ic, avic = 2 * i, 2 * i + 1
-            ss = [
-                max(float(np.abs(force[j, s] - desired[j, s]).mean()) for s in segments)
-                for j in (ic, avic)
-            ]
-            iae += [np.abs(force[j] - desired[j]).sum() * 1e-3 for j in (ic, avic)]
-            switches = int(np.sum(np.diff(mode[avic]) != 0))
-            bounded = bool(np.all(np.isfinite(force[avic]))) and (
-                force[avic].max() <= 20.0 * f_max + 10.0
+            # IC is controller 0, AVIC controller 1 of each scenario (runs_from_scenario).
+            ic, avic = (
+                summarize_run(controller_run(scenario, k, batch.run_columns(2 * i + k)))
+                for k in (0, 1)
             )
-            lost = not flat and bool(np.any(force[avic, 3200:] <= 0))
-            peaks += bool(force[avic].max() > 2.0 * force[ic].max())
-            for k, j in enumerate((ic, avic)):
-                unstable[k] += not (
-                    np.all(np.isfinite(force[j]))
-                    and np.abs(force[j]).max() <= 20.0 * f_max + 10.0
-                    and not np.any(np.diff(mode[j, 3200:]) != 0)
-                    and not np.any(force[j, 3200:] <= 0)
-                )
-            if not bounded or lost or switches > 10 or ss[1] > ss[0] + 0.002 * f_max:
+            iae += [ic.iae, avic.iae]
+            unstable += [not ic.stable, not avic.stable]
+            bounded = math.isfinite(avic.iae) and (
+                avic.peak_force <= FORCE_BOUND_FACTOR * f_max + FORCE_BOUND_OFFSET
+            )
+            lost = "contact lost" in avic.instability
+            peaks += bool(avic.peak_force > 2.0 * ic.peak_force)
+            ss = (ic.steady_state_error, avic.steady_state_error)
+            if not bounded or lost or avic.mode_switches > 10 or ss[1] > ss[0] + 0.002 * f_max:
                 bad += 1
                 print(
                     f"seed {seed} draw {i}: b_d {scenario.controllers[0].impedance.damping:g}"
                     f" k_e {environment.stiffness.values} f_d {environment.desired_force.values}"
                     f" noise {sensor.noise_std:g} delay {sensor.delay:g}"
                     f" lag {sensor.lag_time_constant:g} surface {environment.surface}:"
-                    f" ss IC {ss[0]:.3g} AVIC {ss[1]:.3g} N, switches {switches},"
+                    f" ss IC {ss[0]:.3g} AVIC {ss[1]:.3g} N, switches {avic.mode_switches},"
                     f" bounded {bounded}, contact lost {lost}"
                 )
         total_bad += bad
