@@ -84,6 +84,22 @@ def test_delay_line_is_bounded_in_samples():
         bounds.check_delay_samples(math.inf, 1e-3)
 
 
+@pytest.mark.parametrize("latency", [101, 10**9, -1])
+def test_estimator_latency_is_bounded_like_the_delay_line(latency):
+    """The estimator's position history (latency + 2 samples) is allocated at load: 1e9
+    used to ask for 7.45 GiB (an OOM kill on a 24 GB machine), not an error."""
+    from avic_drake.control.config import AdaptiveVariableImpedance
+    from avic_drake.control.errors import ControllerConfigError
+    from avic_drake.control.stiffness_estimator import StiffnessEstimatorParams
+
+    config = AdaptiveVariableImpedance(estimator=StiffnessEstimatorParams(latency=latency))
+    with pytest.raises(ControllerConfigError, match=rf"estimator.latency .* \[0, 100\].*{latency}"):
+        config.validate()
+    AdaptiveVariableImpedance(
+        estimator=StiffnessEstimatorParams(latency=bounds.MAX_DELAY_SAMPLES)
+    ).validate()
+
+
 class _FakeContext:
     def __init__(self, time):
         self._time = time

@@ -8,6 +8,10 @@ force rise, and the un-excited bound cut k̂_e by orders of magnitude; the PI ga
 on that k̂_e then threw the pad off the surface. The plant now says its reference tracks
 the surface (``MakeForceController(reference_tracks_surface=True)``) and the estimator
 reads e_x = x_c - x_r; the cell, whose reference is a path into a panel at rest, keeps x_c.
+
+Iteration 10: on a surface the controller does not know, a retraction increment far softer
+than the identified k̂_e is the surface following the pad, and after a jump the increments
+wait for a lagged step to arrive.
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ import pytest
 
 from avic_drake.batch import simulate_batch
 from avic_drake.batch_inputs import BatchRun, runs_from_scenario
+from avic_drake.control import stiffness_estimator
 from avic_drake.control.config import AdaptiveVariableImpedance, ConstantImpedance
 from avic_drake.control.estimator_state import advance_packed, initial_packed
 from avic_drake.control.impedance import ImpedanceParams
@@ -144,3 +149,67 @@ def test_known_moving_surfaces_hold_contact_and_the_steady_state_of_ic() -> None
         if not (np.all(avic > 0) and avic_ss <= ic_ss + 0.002 * f_d):
             failures.append((i, runs[2 * i + 1].environment.stiffness.values[0], ic_ss, avic_ss))
     assert not failures, failures
+
+
+def _ic_and_avic(environment, sensor, damping: float, seed: int):
+    impedance = ImpedanceParams(mass=1.0, damping=damping)
+    runs = [
+        BatchRun(controller=c, environment=environment, sensor=sensor, random_seed=seed)
+        for c in (
+            ConstantImpedance(name="IC", impedance=impedance),
+            AdaptiveVariableImpedance(name="AVIC", impedance=impedance),
+        )
+    ]
+    return simulate_batch(runs, duration=DURATION).columns
+
+
+@pytest.mark.parametrize("limit", [stiffness_estimator.RETRACTION_RATIO_LIMIT, 0.0])
+def test_an_unknown_surface_coming_back_onto_the_pad_is_not_a_soft_one(monkeypatch, limit):
+    """Iteration 10 (README): b_d 30 on 9.6e4 N/m, a 2 mm, 0.25 Hz surface drifting 1 mm/s
+    that the controller does not know, ideal sensor (a draw of ``docs/random_draws.py
+    --surface unknown``). The retracting pad kept f_d while the surface came back at its
+    speed: 1.4 mm for 0.05 N. With the retraction rule AVIC's peak stays below IC's and it
+    keeps contact after the first press; without it that increment set k̂_e to 92 N/m and the
+    nearly undamped pad hit the returning surface at 434 N."""
+    monkeypatch.setattr(stiffness_estimator, "RETRACTION_RATIO_LIMIT", limit)
+    environment = ReducedEnvironment(
+        stiffness=Schedule(times=[0.0], values=[96210.4]),
+        desired_force=Schedule(times=[0.0], values=[3.4417]),
+        surface=SurfaceMotion(amplitude=0.002, frequency=0.25, velocity=-0.001),
+        reference_follows_surface=False,
+    )
+    force = _ic_and_avic(environment, SensorParams(), 30.0, 0)["contact_force"]
+    if limit:
+        assert force[1].max() < force[0].max()
+        assert force[1, int(0.3 / T) :].min() > 0.0
+    else:
+        assert force[1].max() > 20 * force[0].max()
+
+
+@pytest.mark.parametrize("wait", [True, False])
+def test_a_stiffness_step_behind_a_lag_is_not_read_as_k_max(monkeypatch, wait):
+    """Iteration 10 (README): a 10x stiffness step (226 -> 2262 N/m) with f_d 9.4 -> 28.2 N
+    at 2 s, behind a 10 ms lag, b_d 30 (a draw of ``docs/random_draws.py``). The jump rule
+    saw the first three samples of the lagged step; its remainder over a tiny Δx read as
+    k_max. The increments now wait after a jump as the level fit does: k̂_e stays within
+    2x of k_e and the steady state is IC's; without the wait k̂_e reaches k_max and the
+    force is still 35 % above f_d after 2 s (the pad damped for 1e5 N/m)."""
+    monkeypatch.setattr(stiffness_estimator, "INCREMENT_JUMP_WAIT", wait)
+    environment = ReducedEnvironment(
+        stiffness=Schedule(times=[0.0, 2.0], values=[226.2, 2262.0]),
+        desired_force=Schedule(times=[0.0, 2.0], values=[9.4017, 28.205]),
+    )
+    sensor = SensorParams(lag_time_constant=0.01)
+    columns = _ic_and_avic(environment, sensor, 30.0, 0)
+    force = columns["contact_force"]
+    late = slice(int(3.6 / T), None)
+    ic_ss, avic_ss = (np.abs(force[i, late] - 28.205).mean() for i in (0, 1))
+    avic = AdaptiveVariableImpedance(impedance=ImpedanceParams(mass=1.0, damping=30.0))
+    press = columns["commanded_position"][1] - columns["surface_position"][1]
+    k_hat = _replay(avic, sensor, columns["measured_force"][1], press)[int(2.0 / T) :]
+    if wait:
+        assert k_hat.max() < 2 * 2262.0
+        assert avic_ss <= ic_ss + 0.002 * 28.205
+    else:
+        assert k_hat.max() == pytest.approx(1e5)
+        assert avic_ss > 0.2 * 28.205

@@ -44,7 +44,11 @@ un-excited bound below cut k̂_e from 1e4 to 157 N/m on a 5e4 N/m surface in one
   in a noisy steady state nothing is updated: the estimate *and its information* are
   held (no forgetting without data). Phase 1's ungated RLS was driven by the closed
   loop's noise correlation to the clip value or ×10 the true value. A force change
-  against the motion (the surface moved) re-anchors without an update.
+  against the motion (the surface moved) re-anchors without an update, and so does, once
+  k̂_e is identified, a retraction whose force fell more than ``RETRACTION_RATIO_LIMIT``
+  times less than k̂_e Δx (an unknown surface coming back at the pad's speed; iteration
+  10). After a jump of an identified k̂_e the increments wait ``LEVEL_JUMP_WAIT`` · n
+  samples (``jump_settle``): behind a lag the step is still arriving.
 - **Conservative start and a bounded decrease.** k̂_e(0) is the top of the declared
   ``stiffness_range`` (the stiffest environment the loop must hold: slow but stable); an
   update may lower it by at most the factor exp(-``max_decrease`` · samples since the
@@ -128,6 +132,7 @@ import math
 
 import numpy as np
 
+from avic_drake.bounds import MAX_DELAY_SAMPLES
 from avic_drake.control._array import (
     Real,
     clip,
@@ -234,12 +239,19 @@ class StiffnessEstimatorParams:
             raise ControllerConfigError(
                 f"{prefix}.forgetting must be in (0, 1], got {self.forgetting}"
             )
-        for name, low_bound in (("latency", 0),):
-            value = getattr(self, name)
-            if int(value) != value or value < low_bound:
-                raise ControllerConfigError(
-                    f"{prefix}.{name} must be an integer >= {low_bound}, got {value}"
-                )
+        # The position history holds latency + 2 samples (allocated at load): bounded like the
+        # sensor's delay line (bounds.MAX_DELAY_SAMPLES), which the builder adds on top.
+        value = self.latency
+        if not (
+            isinstance(value, int | float)
+            and math.isfinite(value)
+            and int(value) == value
+            and 0 <= value <= MAX_DELAY_SAMPLES
+        ):
+            raise ControllerConfigError(
+                f"{prefix}.latency must be an integer in [0, {MAX_DELAY_SAMPLES}] [samples], "
+                f"got {value}"
+            )
         for name in ("prior_information", "max_decrease", "jump_noise", "jump_fraction"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0):
@@ -306,6 +318,11 @@ LEVEL_PRESS_DEPTH = 1.5
 LEVEL_JUMP_WAIT = 3.0
 #: A fit that expires without a result while k̂_e is unidentified starts again (iteration 9).
 LEVEL_RETRY = True
+#: After a jump the increments wait as the level fit does (iteration 10).
+INCREMENT_JUMP_WAIT = True
+#: An identified k̂_e takes no retraction increment that says the surface is more than this
+#: many times softer (iteration 10; 0 turns the rule off).
+RETRACTION_RATIO_LIMIT = 10.0
 #: An increment updates k̂_e only where k_max |Δx| is at least this fraction of the gate:
 #: the motion, not the noise, must have moved the force (iteration 6).
 EXCITATION_MOTION = 0.5
@@ -350,6 +367,8 @@ class StiffnessEstimatorState:
     level_p11: np.ndarray
     # The fit's residual sum of squares [N²]: its own noise estimate (:func:`level_noise`).
     level_rss: np.ndarray
+    # Samples the increments still wait after a jump of an identified k̂_e (iteration 10).
+    jump_settle: np.ndarray
 
     @classmethod
     def initial(
@@ -377,6 +396,7 @@ class StiffnessEstimatorState:
             excited_samples=np.zeros(shape, int),
             jumps=np.zeros(shape, int),
             **{name: np.zeros(shape) for name in LEVEL_FIELDS},
+            jump_settle=np.zeros(shape),
         )
 
     def noise_std(self, params: StiffnessEstimatorParams) -> np.ndarray:
@@ -433,6 +453,7 @@ def step_columns(params: StiffnessEstimatorParams, columns: list, y: Real, x: Re
         level_p01,
         level_p11,
         level_rss,
+        jump_settle,
         _primed,
     ) = columns[: PRIMED + 1]
     start = PRIMED + 1
@@ -455,6 +476,8 @@ def step_columns(params: StiffnessEstimatorParams, columns: list, y: Real, x: Re
     power = where(near, curvature_power + a * (sample - curvature_power), curvature_power)
     sigma = sqrt(power / (6.0 - 8.0 * params.noise_correlation + 2.0 * params.noise_correlation**2))
     noise = math.sqrt(2.0) * sigma
+    # Whether k̂_e was identified before this sample (the jump rule below resets P⁻¹).
+    known_before = identified(params, stiffness, information, count, sigma)
 
     # Jump of the environment at a fixed penetration (uses the previous estimate).
     k = stiffness
@@ -491,7 +514,18 @@ def step_columns(params: StiffnessEstimatorParams, columns: list, y: Real, x: Re
     # Gated RLS on the increments from the anchor.
     x_now = positions[-1 - n]
     contact = y > contact_force
-    anchored = (was_anchored > 0.5) & contact & logical_not(jump)
+    # Iteration 10: after a jump of an identified k̂_e the increments wait as the level fit
+    # does (LEVEL_JUMP_WAIT · n samples from the chain's last jump): behind a lag the step is
+    # still arriving, and its remainder over a tiny Δx read as k_max (a 10x step behind
+    # 10 ms). Not after the first contact's jump (nothing identified yet): a wait there only
+    # delayed the first press (lag_5ms 0.23 -> 0.29 N s).
+    settle = where(
+        jump & (known_before | (jump_settle > 0.5)) & INCREMENT_JUMP_WAIT,
+        LEVEL_JUMP_WAIT * n,
+        maximum(jump_settle - 1.0, 0.0),
+    )
+    settling = settle > 0.5
+    anchored = (was_anchored > 0.5) & contact & logical_not(jump | settling)
     dx = x_now - anchor_position
     dy = y - anchor_force
     gate = maximum(params.excitation * noise, params.relative_excitation * abs(y))
@@ -503,6 +537,22 @@ def step_columns(params: StiffnessEstimatorParams, columns: list, y: Real, x: Re
     # 2.6e4 -> 7e4 N/m in 2 s at 0.3 N. (k_max, not k̂_e: an under-estimate must stay free
     # to rise.)
     excited = moved & (dx * dy > 0) & (high * abs(dx) >= EXCITATION_MOTION * gate)
+    # Iteration 10: once k̂_e is identified, a retraction (Δx < 0) whose force fell more than
+    # RETRACTION_RATIO_LIMIT times less than k̂_e Δx is an unknown surface coming back onto
+    # the pad at the pad's own speed, not a softer spring (that shows first as a force drop
+    # at a fixed penetration: the jump rule). It re-anchors without an update, as a force
+    # change against the motion does. The traced draw (9.6e4 N/m, 2 mm at 0.25 Hz drifting
+    # 1 mm/s, unknown): 1.4 mm for 0.05 N gave k̂_e 9.6e4 -> 92 N/m in one update, then a
+    # 434 N impact on the returning surface.
+    known = identified(params, k, information, count, sigma)
+    soft = (
+        excited
+        & known
+        & (dx < 0)
+        & (RETRACTION_RATIO_LIMIT > 0)
+        & (RETRACTION_RATIO_LIMIT * abs(dy) < k * abs(dx))
+    )
+    excited = excited & logical_not(soft)
     lam = params.forgetting
     information = where(excited, lam * information + dx * dx, information)
     # excited needs dx * dy > 0, so dx != 0 and information >= dx² > 0.
@@ -692,6 +742,7 @@ def step_columns(params: StiffnessEstimatorParams, columns: list, y: Real, x: Re
         p01,
         p11,
         rss,
+        settle,
         1.0,
         *positions,
         *forces,
@@ -788,6 +839,7 @@ SCALAR_FIELDS = (
     "excited_samples",
     "jumps",
     *LEVEL_FIELDS,
+    "jump_settle",
 )
 #: Index of the "primed" flag (0 until the first sample has filled the histories).
 PRIMED = len(SCALAR_FIELDS)
