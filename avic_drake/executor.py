@@ -38,15 +38,42 @@ import os
 import time
 from collections.abc import Sequence
 
+from avic_drake.errors import ConfigError
 from avic_drake.tasks import RunFunction, RunResult, RunTask
+from avic_drake.validation import check_int
 
 __all__ = [
     "DaskExecutor",
     "Executor",
     "ProcessExecutor",
     "SerialExecutor",
+    "check_dask_address",
     "make_executor",
+    "max_workers",
 ]
+
+#: How long ``--dask ADDRESS`` waits for its scheduler before the command gives up [s].
+DASK_CONNECT_TIMEOUT = 10.0
+
+
+def max_workers() -> int:
+    """The most local worker processes ``--workers`` may ask for: 4 per CPU."""
+    return 4 * (os.cpu_count() or 1)
+
+
+def check_dask_address(address: str) -> str:
+    """``address`` if it has the form of a Dask scheduler address (``tcp://HOST:PORT``,
+    ``HOST:PORT``, another known scheme); ConfigError naming it otherwise."""
+    from distributed.comm.addressing import get_address_host_port, parse_address
+
+    try:
+        if parse_address(address, strict=False)[0] != "inproc":
+            get_address_host_port(address, strict=False)
+    except ValueError as e:
+        raise ConfigError(
+            f"--dask {address!r}: not a scheduler address like tcp://HOST:PORT ({e})"
+        ) from None
+    return address
 
 
 def _chunks(tasks: Sequence[RunTask], size: int) -> list[list[RunTask]]:
@@ -201,7 +228,15 @@ class DaskExecutor(Executor):
         if client is None and address is None:
             raise ValueError("DaskExecutor needs a scheduler address or a Client")
         self._own_client = client is None
-        self._client = client if client is not None else Client(address)
+        if client is None:
+            try:
+                client = Client(check_dask_address(address), timeout=DASK_CONNECT_TIMEOUT)
+            except OSError as e:  # refused, unreachable, timed out
+                detail = str(e).splitlines()[0] if str(e) else type(e).__name__
+                raise ConfigError(
+                    f"--dask {address}: cannot connect to the scheduler ({detail})"
+                ) from None
+        self._client = client
         workers = len(self._client.scheduler_info().get("workers", {}))
         self.workers = max(workers, 1)
 
@@ -231,11 +266,12 @@ def make_executor(
     ``run_function`` replaces the default
     :func:`~avic_drake.batched_runs.simulate_tasks_batched` for every ``map`` (e.g.
     :func:`simulate_tasks`, the Drake diagram for every task: ``--engine drake``).
+    ConfigError for ``workers`` outside [1, :func:`max_workers`], a malformed Dask address
+    or a scheduler that does not answer within DASK_CONNECT_TIMEOUT.
     """
+    check_int(workers, "--workers", 1, max_workers(), why=f"4 per CPU, {os.cpu_count()} CPUs")
     if dask:
         executor: Executor = DaskExecutor(dask)
-    elif workers < 1:
-        raise ValueError(f"--workers must be >= 1, got {workers}")
     else:
         executor = ProcessExecutor(workers) if workers > 1 else SerialExecutor()
     if run_function is not None:
