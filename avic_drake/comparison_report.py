@@ -9,8 +9,14 @@ import pathlib
 import yaml
 
 from avic_drake.comparison import COLUMNS, ComparisonResult
+from avic_drake.run_folder import FolderKind
 
-__all__ = ["avic_losses", "format_markdown", "write_comparison"]
+__all__ = ["COMPARISON_FOLDER", "avic_losses", "format_markdown", "write_comparison"]
+
+#: The files write_comparison writes (tuning.csv only if tuned).
+FILES = ("comparison.csv", "comparison.md", "comparison.png", "tuned_gains.yaml", "tuning.csv")
+#: The output folder of ``avic-drake compare``: only these files (run_folder.FolderKind).
+COMPARISON_FOLDER = FolderKind("comparison", "comparison.csv", FILES)
 
 
 def _fmt(value, digits: int = 3) -> str:
@@ -117,9 +123,11 @@ def format_markdown(result: ComparisonResult) -> str:
         lines += ["**Not stable**", ""]
         lines += [f"- {r['scenario']}, {r['controller']}: {r['instability']}" for r in unstable]
         lines.append("")
-    losses = avic_losses(rows)
     lines += ["**Where AVIC misses issue 11's bar**", ""]
-    lines += [f"- {line}" for line in losses] or ["- nowhere"]
+    if "AVIC" not in controllers:
+        lines.append("- AVIC is not in this comparison (none of its controllers is named AVIC)")
+    else:
+        lines += [f"- {line}" for line in avic_losses(rows)] or ["- nowhere"]
     lines.append("")
     return "\n".join(lines)
 

@@ -24,9 +24,14 @@ Replacing a folder deletes what was in it, so only a run folder is replaced: one
 empty, or holds a ``metrics.json`` and no sub-folder; if that ``metrics.json`` has a
 ``manifest`` (the files its run wrote), nothing outside the manifest. ``manifest()`` lists
 the files staged so far, for metrics.json.
+
+``sweep`` and ``compare`` write their folders the same way, each with its own
+:class:`FolderKind` (``RunFolder(target, kind=...)``): a folder of that kind holds its marker
+file (``sweep.csv``, ``comparison.csv``) and nothing but the files the command writes.
 """
 
 import contextlib
+import dataclasses
 import errno
 import fcntl
 import json
@@ -42,6 +47,24 @@ from avic_drake.errors import FolderBusyError, OutputFolderError
 
 #: The name of the metrics file whose presence marks a run folder.
 METRICS_FILE = "metrics.json"
+
+
+@dataclasses.dataclass(frozen=True)
+class FolderKind:
+    """What a command's output folder holds, so that only its own earlier output is replaced.
+
+    ``what`` names the command's output in messages ("run", "sweep"); ``marker`` is the file
+    whose presence marks such a folder; ``files`` the only files it may hold (empty: those
+    the marker's ``manifest`` lists, as a run's metrics.json does).
+    """
+
+    what: str
+    marker: str
+    files: tuple[str, ...] = ()
+
+
+#: The folder of ``avic-drake run``: metrics.json and the files of its manifest.
+RUN_FOLDER = FolderKind("run", METRICS_FILE)
 
 
 def _deepest_existing(path: pathlib.Path, shown: pathlib.Path) -> pathlib.Path:
@@ -81,8 +104,9 @@ def _listed_manifest(metrics: pathlib.Path) -> list[str] | None:
     return None
 
 
-def check_output_folder(target: pathlib.Path) -> None:
-    """Refuse, before anything runs, a target a run cannot write or must not replace."""
+def check_output_folder(target: pathlib.Path, kind: FolderKind = RUN_FOLDER) -> None:
+    """Refuse, before anything runs, a target a run cannot write or must not replace
+    (``kind``: whose output the folder may hold, see :class:`FolderKind`)."""
     shown = pathlib.Path(target)
     target = pathlib.Path(os.path.abspath(shown))
     if target.exists() and not target.is_dir():
@@ -91,26 +115,27 @@ def check_output_folder(target: pathlib.Path) -> None:
     if existing == target:
         entries = sorted(p.name for p in target.iterdir())
         if entries:
-            metrics = target / METRICS_FILE
-            if METRICS_FILE not in entries:
+            what = kind.what
+            marker = target / kind.marker
+            if kind.marker not in entries:
                 raise OutputFolderError(
-                    f"--output {shown}: the folder is not empty and holds no {METRICS_FILE}, "
-                    "so it is not a run folder; a run replaces its folder: choose a new or "
-                    "empty one"
+                    f"--output {shown}: the folder is not empty and holds no {kind.marker}, "
+                    f"so it is not a {what} folder; a {what} replaces its folder: choose a new "
+                    "or empty one"
                 )
             folders = [n for n in entries if (target / n).is_dir()]
             if folders:
                 raise OutputFolderError(
-                    f"--output {shown}: holds the folder {folders[0]!r}, which no run wrote; "
-                    "a run replaces its folder: move it or choose another"
+                    f"--output {shown}: holds the folder {folders[0]!r}, which no {what} wrote; "
+                    f"a {what} replaces its folder: move it or choose another"
                 )
-            manifest = _listed_manifest(metrics)
+            manifest = list(kind.files) or _listed_manifest(marker)
             if manifest is not None:
-                extra = [n for n in entries if n not in manifest and n != METRICS_FILE]
+                extra = [n for n in entries if n not in manifest and n != kind.marker]
                 if extra:
                     raise OutputFolderError(
-                        f"--output {shown}: holds {extra[0]!r}, which its run did not write; "
-                        "a run replaces its folder: move it or choose another"
+                        f"--output {shown}: holds {extra[0]!r}, which its {what} did not "
+                        f"write; a {what} replaces its folder: move it or choose another"
                     )
         _probe_writable(target.parent, shown)
         _probe_writable(target, shown)  # the old folder's files must be deletable
@@ -134,7 +159,8 @@ def _sigint_held() -> Iterator[None]:
 class RunFolder:
     """The transaction around one run's output folder; see the module docstring."""
 
-    def __init__(self, target: pathlib.Path):
+    def __init__(self, target: pathlib.Path, *, kind: FolderKind = RUN_FOLDER):
+        self.kind = kind
         self.shown = pathlib.Path(target)
         self.target = pathlib.Path(os.path.abspath(target))
         self._lock_fd: int | None = None
@@ -162,7 +188,7 @@ class RunFolder:
         return sorted(p.name for p in self.staging.iterdir())
 
     def __enter__(self) -> "RunFolder":
-        check_output_folder(self.shown)
+        check_output_folder(self.shown, self.kind)
         self.target.parent.mkdir(parents=True, exist_ok=True)
         fd = os.open(self.lock_path, os.O_RDWR | os.O_CREAT, 0o644)
         try:
