@@ -22,6 +22,13 @@ costs behind them (this 2-core machine):
   0.3 / (100 T), 3 rad/s at 1 kHz: no supporting force is held that way.
 - **Centroid grid**: ``fuzzy.centroid_resolution <= MAX_CENTROID_RESOLUTION`` (10 001): the
   (7, n) membership matrix is 0.56 MB and every inference sums over it.
+- **Sweeps and comparisons**, all their runs together (variants x repeats x controllers,
+  or candidates x scenarios): at most ``MAX_TOTAL_RUNS`` runs (1e5: each is a task and a
+  result row in memory, and its configuration is validated before anything runs, about
+  10 ms a run) and ``MAX_TOTAL_STEPS`` control steps (2e8: 100 runs at the per-run bound,
+  about 7 h on the reduced plant's diagram at SECONDS_PER_STEP, minutes batched). The run
+  count is checked from the spec's sizes before any variant is built (``count: 1e9`` never
+  becomes an array), the steps once every variant's duration and period are known.
 """
 
 import dataclasses
@@ -35,6 +42,10 @@ MAX_CONTROL_STEPS = 2_000_000
 MAX_DELAY_SAMPLES = 100
 #: Output-universe samples of the fuzzy centroid defuzzification.
 MAX_CENTROID_RESOLUTION = 10_001
+#: Runs of one sweep or comparison (every variant, repeat and controller).
+MAX_TOTAL_RUNS = 100_000
+#: Control steps of one sweep or comparison, all its runs together.
+MAX_TOTAL_STEPS = 200_000_000
 
 #: Measured wall time per control step [s] (see the module docstring).
 SECONDS_PER_STEP = {"reduced": 1.25e-4, "cell": 1.6e-3}
@@ -115,6 +126,32 @@ def check_run_cost(
             "control_period"
         )
     return cost
+
+
+def check_total_runs(runs: int, sizes: str, *, what: str = "sweep") -> int:
+    """``runs`` (described by ``sizes``, e.g. "parameters[0].count = 2000000 x 2
+    controller(s)") within MAX_TOTAL_RUNS; RunCostError naming the sizes and the bound."""
+    if runs > MAX_TOTAL_RUNS:
+        raise RunCostError(
+            f"the {what} is {sizes} = {runs:.3g} runs; the limit is {MAX_TOTAL_RUNS:.3g} runs "
+            f"per {what}: shrink it or split it into several"
+        )
+    return runs
+
+
+def check_total_steps(
+    steps: float, runs: int, *, plant: str = "reduced", what: str = "sweep"
+) -> float:
+    """``steps`` control steps over ``runs`` runs within MAX_TOTAL_STEPS; RunCostError
+    giving the total, its estimated wall time and the bound."""
+    wall_time = steps * SECONDS_PER_STEP[plant]
+    if not steps <= MAX_TOTAL_STEPS:
+        raise RunCostError(
+            f"the {what}'s {runs} runs take {steps:.3g} control steps in all, about "
+            f"{_duration_text(wall_time)} on one core; the limit is {MAX_TOTAL_STEPS:.3g} "
+            f"steps per {what}: shorten the runs (duration), or shrink or split the {what}"
+        )
+    return steps
 
 
 def check_delay_samples(delay: float, period: float, *, field: str = "sensor.delay") -> int:

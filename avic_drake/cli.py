@@ -3,12 +3,15 @@
 ``avic-drake list``, ``avic-drake sweep SPEC.yaml`` and ``avic-drake compare [MATRIX]``."""
 
 import argparse
+import contextlib
 import os
 import pathlib
 import sys
+from collections.abc import Iterator
 
 from avic_drake.errors import ConfigError
-from avic_drake.run_folder import RunFolder
+from avic_drake.executor import Executor, make_executor
+from avic_drake.run_folder import FolderKind, RunFolder, check_output_folder
 from avic_drake.run_guard import SimulationClock, run_guarded
 from avic_drake.scenario import ScenarioError, apply_overrides, builtin_scenarios, load_scenario
 from avic_drake.validation import check_positive, check_range
@@ -192,6 +195,21 @@ def _add_sweep_parsers(commands) -> None:
     _add_fan_out(compare)
 
 
+@contextlib.contextmanager
+def _fan_out_into(
+    output: pathlib.Path, kind: FolderKind, *, workers: int, dask: str | None, engine: str
+) -> Iterator[tuple[Executor, RunFolder]]:
+    """The executor and the output folder of ``sweep`` and ``compare``: the folder checked
+    (``kind``'s rules, as ``run`` checks its own) before the options and any Dask scheduler,
+    both before anything runs; the caller commits the folder when every file is written."""
+    check_output_folder(output, kind)
+    with (
+        make_executor(workers=workers, dask=dask, run_function=_run_function(engine)) as executor,
+        RunFolder(output, kind=kind) as folder,
+    ):
+        yield executor, folder
+
+
 def sweep_command(
     spec: pathlib.Path,
     *,
@@ -200,10 +218,15 @@ def sweep_command(
     dask: str | None = None,
     engine: str = "batch",
 ) -> pathlib.Path:
-    """Runs a sweep spec; writes DIR/sweep.csv and DIR/sweep.png, prints the table."""
-    from avic_drake.executor import make_executor
+    """Runs a sweep spec; writes DIR/sweep.csv and DIR/sweep.png, prints the table.
+
+    The spec (every variant), the output folder (``run``'s rules: a sweep replaces only its
+    own folder, sweep_spec.SWEEP_FOLDER) and the fan-out options are checked before anything
+    runs; the folder's files appear only when all are written (run_folder.RunFolder).
+    """
     from avic_drake.plotting_sweep import plot_sweep_summary
     from avic_drake.sweep_spec import (
+        SWEEP_FOLDER,
         format_sweep_table,
         load_sweep_spec,
         run_sweep_spec,
@@ -212,14 +235,18 @@ def sweep_command(
 
     loaded, scenario = load_sweep_spec(spec)
     output = output or pathlib.Path("runs") / f"sweep_{spec.stem}"
-    with make_executor(workers=workers, dask=dask, run_function=_run_function(engine)) as executor:
+    with _fan_out_into(output, SWEEP_FOLDER, workers=workers, dask=dask, engine=engine) as (
+        executor,
+        folder,
+    ):
         rows = run_sweep_spec(loaded, scenario, executor=executor, progress=sys.stderr.isatty())
-    parameters = [p.path for p in loaded.parameters]
-    print(format_sweep_table(rows, parameters))
-    print(f"wrote {write_sweep_csv(rows, output / 'sweep.csv')}")
-    figure = plot_sweep_summary(rows, parameters)
-    figure.savefig(output / "sweep.png", dpi=110)
-    print(f"wrote {output / 'sweep.png'}")
+        parameters = [p.path for p in loaded.parameters]
+        print(format_sweep_table(rows, parameters))
+        write_sweep_csv(rows, folder.path("sweep.csv"))
+        figure = plot_sweep_summary(rows, parameters)
+        figure.savefig(folder.path("sweep.png"), dpi=110)
+        for name in folder.commit():
+            print(f"wrote {output / name}")
     return output
 
 
@@ -233,15 +260,24 @@ def compare_command(
     include_training: bool = False,
     engine: str = "batch",
 ) -> pathlib.Path:
-    """Tunes the baselines on the training half, runs the test half, writes DIR/comparison.*"""
-    from avic_drake.comparison import load_gains, load_matrix, run_comparison
-    from avic_drake.comparison_report import format_markdown, write_comparison
-    from avic_drake.executor import make_executor
+    """Tunes the baselines on the training half, runs the test half, writes DIR/comparison.*
 
-    loaded, base = load_matrix(matrix)
+    The matrix, the gains, the run count, the output folder (a comparison replaces only its
+    own folder, comparison_report.COMPARISON_FOLDER) and the fan-out options are checked
+    before anything runs; the folder's files appear only when all are written.
+    """
+    from avic_drake.comparison import apply_gains, load_gains, load_matrix, run_comparison
+    from avic_drake.comparison_report import COMPARISON_FOLDER, format_markdown, write_comparison
+
     given = load_gains(gains) if gains is not None else None
+    loaded, base = load_matrix(matrix, tune=given is None, include_training=include_training)
+    if given is not None:
+        apply_gains(base, given)  # a name or path that does not fit, before anything runs
     output = output or pathlib.Path("runs") / "compare"
-    with make_executor(workers=workers, dask=dask, run_function=_run_function(engine)) as executor:
+    with _fan_out_into(output, COMPARISON_FOLDER, workers=workers, dask=dask, engine=engine) as (
+        executor,
+        folder,
+    ):
         result = run_comparison(
             loaded,
             base,
@@ -250,9 +286,10 @@ def compare_command(
             progress=sys.stderr.isatty(),
             include_training=include_training,
         )
-    print(format_markdown(result))
-    for path in write_comparison(result, output):
-        print(f"wrote {path}")
+        print(format_markdown(result))
+        write_comparison(result, folder.staging)
+        for name in folder.commit():
+            print(f"wrote {output / name}")
     return output
 
 

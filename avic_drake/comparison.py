@@ -19,14 +19,20 @@ passed back (``--gains FILE``) to skip tuning.
 Metrics per (scenario, controller), from :mod:`avic_drake.summary` (true contact force):
 IAE summed over segments, the worst segment's settling time (inf: not settled), the
 largest overshoot and steady-state error, mode switches, and ``stable``.
+
+Before anything runs, :func:`load_matrix` refuses a cell base (the matrix runs the reduced
+plant), builds and validates every (scenario, controller) task and every tuning candidate
+(all but the sampled-loop check and the diagram builder's own limits, whose refusals are a
+run's result: not stable), and bounds the runs and control steps of the whole comparison
+(:mod:`avic_drake.bounds`).
 """
 
 import dataclasses
+import itertools
 import math
 import pathlib
 
-import yaml
-
+from avic_drake.bounds import check_total_runs, check_total_steps, control_steps
 from avic_drake.control.config import (
     AdaptiveVariableImpedance,
     ConstantImpedance,
@@ -35,12 +41,14 @@ from avic_drake.control.config import (
     JungAdaptiveReference,
     SerajiIndirectAdaptive,
 )
+from avic_drake.errors import ConfigError
 from avic_drake.executor import Executor, SerialExecutor
 from avic_drake.scenario import Scenario, ScenarioError, apply_overrides, load_scenario
 from avic_drake.sweep import CostWeights, SweepResult, replace_path, sweep
-from avic_drake.sweep_spec import SweepParameter, SweepSpecError
-from avic_drake.tasks import RunResult, RunTask, expand_wildcards
-from avic_drake.yaml_strict import load_typed_file
+from avic_drake.sweep_spec import SweepParameter, check_parameters
+from avic_drake.tasks import RunResult, RunTask, task_scenario
+from avic_drake.validation import check_seed
+from avic_drake.yaml_strict import check_keys, load_typed_file, parse, read_text
 
 __all__ = [
     "COLUMNS",
@@ -138,6 +146,12 @@ class ComparisonMatrix:
             raise MatrixError(f"duration must be >= 0 [s], got {self.duration}")
         if len(self.scenarios) < 2:
             raise MatrixError("scenarios: at least 2 are needed (a training and a test half)")
+        check_seed(self.seed, "seed", error=MatrixError)
+        check_seed(
+            self.seed + len(self.scenarios) - 1,
+            f"seed + {len(self.scenarios) - 1} (the noise seed of the last scenario)",
+            error=MatrixError,
+        )
         names = [s.name for s in self.scenarios]
         for i, name in enumerate(names):
             if not name:
@@ -152,22 +166,16 @@ class ComparisonMatrix:
                 )
             if not grid.parameters:
                 raise MatrixError(f"tuning[{i}].parameters: at least one is needed")
+            check_parameters(grid.parameters, f"tuning[{i}].parameters", error=MatrixError)
             for j, parameter in enumerate(grid.parameters):
-                where = f"tuning[{i}].parameters[{j}]"
-                try:
-                    parameter.validate(where)
-                except SweepSpecError as e:
-                    raise MatrixError(str(e)) from None
                 if parameter.choices:
-                    raise MatrixError(f"{where}.choices: tuned gains must be numbers")
+                    raise MatrixError(
+                        f"tuning[{i}].parameters[{j}].choices: tuned gains must be numbers"
+                    )
         self.cost_weights()
 
     def cost_weights(self) -> CostWeights:
-        known = {f.name for f in dataclasses.fields(CostWeights)}
-        for key in self.weights:
-            if key not in known:
-                raise MatrixError(f"weights.{key}: unknown weight (known: {sorted(known)})")
-        return CostWeights(**self.weights)
+        return CostWeights.from_mapping(self.weights, error=MatrixError)
 
     def is_training(self, index: int) -> bool:
         return index % 2 == (0 if self.training == "even" else 1)
@@ -184,10 +192,15 @@ def builtin_matrices() -> dict[str, pathlib.Path]:
     return {path.stem: path for path in sorted(MATRIX_DIR.glob("*.yaml"))}
 
 
-def load_matrix(name_or_path: str | None = None) -> tuple[ComparisonMatrix, Scenario]:
+def load_matrix(
+    name_or_path: str | None = None, *, tune: bool = True, include_training: bool = False
+) -> tuple[ComparisonMatrix, Scenario]:
     """Loads a matrix (a built-in name, default ``default``, or a file) and its base scenario
     (with the matrix's controllers and duration); MatrixError naming the key if it does not
-    fit. Every scenario's assignments are tried once (per controller) before anything runs.
+    fit. Every (scenario, controller) task, and with ``tune`` every tuning candidate, is
+    built and validated, and the comparison's cost bounded (:func:`check_comparison_cost`,
+    with ``tune`` and ``include_training`` as ``run_comparison`` will run it), before
+    anything runs.
     """
     name_or_path = name_or_path or "default"
     builtins = builtin_matrices()
@@ -205,26 +218,79 @@ def load_matrix(name_or_path: str | None = None) -> tuple[ComparisonMatrix, Scen
             candidate = path.parent / base_name
             base_name = str(candidate) if candidate.exists() else base_name
         _, base = load_scenario(base_name)
+        if base.environment.has_geometry:
+            raise MatrixError(
+                f"base: {matrix.base!r} is a trimming-cell scenario; a comparison matrix runs "
+                "the reduced plant only: give a reduced-plant base (e.g. paper_6_1)"
+            )
         sets = [f"duration={matrix.duration!r}"] if matrix.duration > 0 else []
         base = apply_overrides(dataclasses.replace(base, controllers=matrix.controllers), sets=sets)
-        for i, item in enumerate(matrix.scenarios):
-            _dry_run(base, item, f"scenarios[{i}] ({item.name})")
-    except ScenarioError as e:
+        check_comparison_cost(matrix, base, tune=tune, include_training=include_training)
+        if tune:
+            _check_candidates(matrix, base)
+    except ConfigError as e:  # the matrix's, the scenario's and the bounds' errors
         raise MatrixError(f"{path}: {e}") from None
     return matrix, base
 
 
-def _dry_run(base: Scenario, item: MatrixScenario, where: str) -> None:
-    """A path or value that does not fit is an error; a controller the scenario's
-    validation refuses is left to its run (reported as not stable)."""
-    for controller in base.controllers:
-        single = dataclasses.replace(base, controllers=[controller])
-        sets = [s for a in item.set for s in expand_wildcards(a, single)]
-        try:
-            apply_overrides(single, sets=sets)
-        except ScenarioError as e:
-            if str(e).startswith("--set"):
-                raise MatrixError(f"{where}: {e}") from None
+def _scenario_steps(matrix: ComparisonMatrix, base: Scenario) -> list[float]:
+    """Control steps of one run of each scenario; every (scenario, controller) task is
+    built as a worker builds it (``task_scenario``) without the sampled-loop check, whose
+    refusal is the run's result (not stable): a path or value that does not fit is an error
+    naming the scenario and the controller."""
+    steps = []
+    for i, item in enumerate(matrix.scenarios):
+        for task in _tasks(matrix, base, [i]):
+            try:
+                built = task_scenario(task, check_stability=False)
+            except ScenarioError as e:
+                raise MatrixError(f"scenarios[{i}] ({item.name}), {task.controller}: {e}") from None
+        steps.append(control_steps(built.duration, built.environment.control_period))
+    return steps
+
+
+def _candidates(grid: TuningGrid) -> list[tuple[float, ...]]:
+    return list(itertools.product(*(p.grid_values() for p in grid.parameters)))
+
+
+def _check_candidates(matrix: ComparisonMatrix, base: Scenario) -> None:
+    """Every tuning candidate's config, built and validated as ``sweep`` builds it."""
+    for i, grid in enumerate(matrix.tuning):
+        config = next(c for c in base.controllers if c.name == grid.controller)
+        for values in _candidates(grid):
+            candidate = config
+            shown = ", ".join(
+                f"{p.path}={v!r}" for p, v in zip(grid.parameters, values, strict=True)
+            )
+            try:
+                for parameter, value in zip(grid.parameters, values, strict=True):
+                    candidate = replace_path(candidate, parameter.path, value)
+                candidate.validate()
+            except ValueError as e:  # replace_path's, and the config's ControllerConfigError
+                raise MatrixError(f"tuning[{i}] ({grid.controller}: {shown}): {e}") from None
+
+
+def check_comparison_cost(
+    matrix: ComparisonMatrix, base: Scenario, *, tune: bool = True, include_training: bool = False
+) -> float:
+    """Bounds the comparison (bounds.check_total_runs, then check_total_steps): with
+    ``tune`` every tuning candidate on every training scenario, then every controller on the
+    test half (every scenario with ``include_training``). Returns the control steps in all."""
+    train = matrix.training_indices()
+    reported = list(range(len(matrix.scenarios))) if include_training else matrix.test_indices()
+    controllers = len(base.controllers)
+    runs = controllers * len(reported)
+    sizes = [f"{controllers} controller(s) x {len(reported)} scenario(s)"]
+    candidates = []
+    for i, grid in enumerate(matrix.tuning if tune else []):
+        candidates.append(math.prod(p.size() for p in grid.parameters))
+        runs += candidates[-1] * len(train)
+        sizes.append(f"tuning[{i}]: {candidates[-1]} candidate(s) x {len(train)} scenario(s)")
+    check_total_runs(runs, " + ".join(sizes), what="comparison")
+    per_run = _scenario_steps(matrix, base)
+    steps = controllers * sum(per_run[i] for i in reported)
+    steps += sum(candidates) * sum(per_run[i] for i in train)
+    return check_total_steps(steps, runs, what="comparison")
 
 
 @dataclasses.dataclass
@@ -304,18 +370,25 @@ def apply_gains(base: Scenario, gains: dict[str, dict[str, float]]) -> Scenario:
 
 
 def load_gains(path: str | pathlib.Path) -> dict[str, dict[str, float]]:
-    """Reads a tuned_gains.yaml (``{controller: {path: value}}``); MatrixError if malformed."""
+    """Reads a tuned_gains.yaml (``gains: {controller: {path: value}}``, or the bare
+    ``{controller: {path: value}}``) strictly, as scenarios are read (yaml_strict: UTF-8, no
+    key twice, YAML 1.2 floats such as ``1e-3``, no unknown top-level key); MatrixError
+    naming the file and the key if malformed."""
+    where = f"--gains {path}"
     try:
-        raw = yaml.safe_load(pathlib.Path(path).read_text())
-    except (OSError, yaml.YAMLError) as e:
-        raise MatrixError(f"--gains {path}: {str(e).splitlines()[0]}") from None
-    raw = (raw or {}).get("gains", raw) if isinstance(raw, dict) else raw
+        text = read_text(path, error=MatrixError)
+    except MatrixError as e:
+        raise MatrixError(f"--gains {e}") from None
+    raw = parse(text, where, error=MatrixError)
+    if isinstance(raw, dict) and "gains" in raw:
+        check_keys(raw, ("gains",), where, error=MatrixError)
+        raw = raw["gains"]
     if not isinstance(raw, dict) or not all(isinstance(v, dict) for v in raw.values()):
-        raise MatrixError(f"--gains {path}: expected {{controller: {{path: value}}}}")
+        raise MatrixError(f"{where}: expected gains: {{controller: {{path: value}}}}")
     for name, values in raw.items():
         for key, value in values.items():
             if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise MatrixError(f"--gains {path}: {name}.{key} must be a number, got {value!r}")
+                raise MatrixError(f"{where}: {name}.{key} must be a number, got {value!r}")
     return {name: {k: float(v) for k, v in values.items()} for name, values in raw.items()}
 
 

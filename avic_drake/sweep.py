@@ -27,6 +27,7 @@ import math
 from collections.abc import Mapping, Sequence
 
 from avic_drake.control.config import AdaptiveVariableImpedance, ControllerConfig
+from avic_drake.errors import ConfigError
 from avic_drake.executor import Executor, SerialExecutor
 from avic_drake.metrics import SegmentMetrics
 from avic_drake.scenario import Scenario
@@ -73,6 +74,21 @@ class CostWeights:
             if not (math.isfinite(value) and value >= 0):
                 raise ValueError(f"CostWeights.{field.name} must be finite and >= 0, got {value}")
 
+    @classmethod
+    def from_mapping(
+        cls, weights: Mapping[str, float], *, error: type[ConfigError] = ConfigError
+    ) -> "CostWeights":
+        """The weights of a spec's or matrix's ``weights:`` mapping; ``error`` naming an
+        unknown key or a value the rule above refuses."""
+        known = {f.name for f in dataclasses.fields(cls)}
+        for key in weights:
+            if key not in known:
+                raise error(f"weights.{key}: unknown weight (known: {sorted(known)})")
+        try:
+            return cls(**weights)
+        except ValueError as e:
+            raise error(f"weights: {e}") from None
+
 
 def segment_cost(segment: SegmentMetrics, weights: CostWeights) -> float:
     """IAE + w_os overshoot + w_ss steady-state error + w_ns [not settled] of one segment."""
@@ -106,15 +122,23 @@ def replace_path(config: object, path: str, value: object) -> object:
     """A copy of dataclass ``config`` with the field at dotted ``path`` set to ``value``.
 
     ``replace_path(avic, "switch.threshold", 2.0)`` copies ``avic`` and ``avic.switch``
-    (``dataclasses.replace``); ``config`` itself is not modified.
+    (``dataclasses.replace``); ``config`` itself is not modified. ValueError for a path
+    that names no field, or a group of fields (``impedance``) rather than one of them.
     """
     head, _, rest = path.partition(".")
     if not dataclasses.is_dataclass(config) or head not in {
         f.name for f in dataclasses.fields(config)
     }:
         raise ValueError(f"{type(config).__name__} has no field {head!r} (path {path!r})")
+    current = getattr(config, head)
     if rest:
-        value = replace_path(getattr(config, head), rest, value)
+        value = replace_path(current, rest, value)
+    elif dataclasses.is_dataclass(current) and not dataclasses.is_dataclass(value):
+        fields = ", ".join(f.name for f in dataclasses.fields(current))
+        raise ValueError(
+            f"{type(config).__name__}.{head} is a {type(current).__name__}, not a number: give "
+            f"the path of one of its fields ({head}.{{{fields}}}) (path {path!r})"
+        )
     return dataclasses.replace(config, **{head: value})
 
 

@@ -27,6 +27,12 @@ A cell scenario's Meshcat recording is switched off (a sweep keeps no replay). R
 through :mod:`avic_drake.executor`; each (variant, repeat, controller) is one
 row of ``sweep.csv``: the parameters, the sweep cost J (:mod:`avic_drake.sweep`) and the
 metrics of :mod:`avic_drake.summary`.
+
+Before anything runs, :func:`load_sweep_spec` bounds the sweep (:mod:`avic_drake.bounds`:
+runs from the spec's sizes, then control steps) and builds and validates every variant's
+scenario (all but the sampled-loop check, whose refusal is a run's result); a value that
+does not fit is a SweepSpecError naming the variant, the path and the value. A path is
+varied once; seeds ``seed`` .. ``seed + repeats - 1`` are Drake seeds (uint32).
 """
 
 import csv
@@ -37,10 +43,14 @@ import pathlib
 
 import numpy as np
 
+from avic_drake.bounds import check_total_runs, check_total_steps, control_steps
+from avic_drake.errors import ConfigError
 from avic_drake.executor import Executor, SerialExecutor
+from avic_drake.run_folder import FolderKind
 from avic_drake.scenario import Scenario, ScenarioError, apply_overrides, load_scenario
 from avic_drake.sweep import CostWeights, run_cost
-from avic_drake.tasks import RunResult, RunTask, expand_wildcards
+from avic_drake.tasks import RunResult, RunTask, expand_wildcards, task_scenario
+from avic_drake.validation import check_seed
 from avic_drake.yaml_strict import load_typed_file
 
 __all__ = [
@@ -57,6 +67,9 @@ __all__ = [
 ]
 
 MODES = ("grid", "random")
+
+#: The output folder of ``avic-drake sweep``: only these files (run_folder.FolderKind).
+SWEEP_FOLDER = FolderKind("sweep", "sweep.csv", ("sweep.csv", "sweep.png"))
 
 
 class SweepSpecError(ScenarioError):
@@ -103,6 +116,10 @@ class SweepParameter:
         if "{}" not in self.template:
             raise SweepSpecError(f"{where}.template must contain {{}}, got {self.template!r}")
 
+    def size(self) -> int:
+        """The number of grid values (without building them: ``count`` may be huge)."""
+        return len(self.values or self.choices) or self.count
+
     def grid_values(self) -> list:
         if self.values:
             return list(self.values)
@@ -124,8 +141,36 @@ class SweepParameter:
         return float(rng.uniform(low, high))
 
     def assignment(self, value) -> str:
-        text = value if isinstance(value, str) else repr(float(value))
+        text = value if isinstance(value, str) else _yaml_float(float(value))
         return f"{self.path}={self.template.replace('{}', text)}"
+
+
+def _yaml_float(value: float) -> str:
+    """``value`` as YAML reads it back: ``.nan``, ``.inf`` and ``-.inf`` for the non-finite."""
+    if math.isnan(value):
+        return ".nan"
+    if math.isinf(value):
+        return ".inf" if value > 0 else "-.inf"
+    return repr(value)
+
+
+def check_parameters(
+    parameters: list[SweepParameter], where: str, *, error: type[ConfigError]
+) -> None:
+    """Each parameter valid (:meth:`SweepParameter.validate`) and each path varied once;
+    ``where`` is the list's key (``parameters``, ``tuning[0].parameters``)."""
+    paths: list[str] = []
+    for i, parameter in enumerate(parameters):
+        try:
+            parameter.validate(f"{where}[{i}]")
+        except SweepSpecError as e:
+            raise error(str(e)) from None
+        if parameter.path in paths:
+            raise error(
+                f"{where}[{i}].path: {parameter.path!r} is listed twice (first as "
+                f"{where}[{paths.index(parameter.path)}]); vary each path once"
+            )
+        paths.append(parameter.path)
 
 
 @dataclasses.dataclass(kw_only=True)
@@ -163,33 +208,45 @@ class SweepSpec:
         for name in ("samples", "repeats"):
             if getattr(self, name) < 1:
                 raise SweepSpecError(f"{name} must be >= 1, got {getattr(self, name)}")
+        check_seed(self.seed, "seed", error=SweepSpecError)
+        check_seed(
+            self.seed + self.repeats - 1,
+            "seed + repeats - 1 (the noise seed of the last repeat)",
+            error=SweepSpecError,
+        )
         if not (math.isfinite(self.duration) and self.duration >= 0):
             raise SweepSpecError(
                 f"duration must be >= 0 [s] (0 = the scenario's), got {self.duration}"
             )
         if not self.parameters:
             raise SweepSpecError("parameters: at least one varied field is needed")
-        for i, parameter in enumerate(self.parameters):
-            parameter.validate(f"parameters[{i}]")
+        check_parameters(self.parameters, "parameters", error=SweepSpecError)
         self.cost_weights()
 
     def cost_weights(self) -> CostWeights:
-        known = {f.name for f in dataclasses.fields(CostWeights)}
-        for key in self.weights:
-            if key not in known:
-                raise SweepSpecError(f"weights.{key}: unknown weight (known: {sorted(known)})")
-        try:
-            return CostWeights(**self.weights)
-        except ValueError as e:
-            raise SweepSpecError(f"weights: {e}") from None
+        return CostWeights.from_mapping(self.weights, error=SweepSpecError)
+
+    def variant_count(self) -> tuple[int, str]:
+        """(the number of variants, how it comes about), from the sizes alone."""
+        if self.mode == "random":
+            return self.samples, f"samples = {self.samples}"
+        sizes = []
+        for i, p in enumerate(self.parameters):
+            if p.range:
+                sizes.append(f"parameters[{i}].count = {p.count}")
+            else:
+                sizes.append(
+                    f"{p.size()} {'choices' if p.choices else 'values'} of parameters[{i}]"
+                )
+        return math.prod(p.size() for p in self.parameters), " x ".join(sizes)
 
 
 def load_sweep_spec(path: str | pathlib.Path) -> tuple[SweepSpec, Scenario]:
     """Loads and checks a spec and its base scenario (with the fixed overrides applied).
 
-    SweepSpecError naming the key on an unknown key, a wrong type or a broken rule; a
-    varied path that does not fit the scenario is found here too (its first value is
-    applied as a dry run), before anything is simulated.
+    SweepSpecError naming the key on an unknown key, a wrong type or a broken rule; every
+    variant's scenario is built and validated here too (:func:`check_variants`), before
+    anything is simulated.
     """
     path = pathlib.Path(path)
     spec = load_typed_file(SweepSpec, path, error=SweepSpecError)
@@ -213,15 +270,8 @@ def load_sweep_spec(path: str | pathlib.Path) -> tuple[SweepSpec, Scenario]:
             # may still turn it back on).
             fixed.insert(0, "environment.visualization.record=false")
         scenario = apply_overrides(scenario, sets=_expand(fixed, scenario))
-        for i, parameter in enumerate(spec.parameters):
-            first = parameter.grid_values()[0]
-            try:
-                apply_overrides(scenario, sets=_expand([parameter.assignment(first)], scenario))
-            except ScenarioError as e:
-                raise SweepSpecError(f"parameters[{i}] ({parameter.path}): {e}") from None
-    except SweepSpecError as e:
-        raise SweepSpecError(f"{path}: {e}") from None
-    except ScenarioError as e:
+        check_variants(spec, scenario)
+    except ConfigError as e:  # the spec's, the scenario's and the bounds' errors
         raise SweepSpecError(f"{path}: {e}") from None
     return spec, scenario
 
@@ -249,24 +299,52 @@ def spec_variants(spec: SweepSpec) -> list[Variant]:
     return [Variant(i, tuple(zip(paths, point, strict=True))) for i, point in enumerate(points)]
 
 
+def _variant_task(spec: SweepSpec, scenario: Scenario, variant: Variant, repeat: int) -> RunTask:
+    by_path = {p.path: p for p in spec.parameters}
+    return RunTask(
+        scenario=scenario,
+        overrides=tuple(by_path[path].assignment(value) for path, value in variant.values),
+        seed=spec.seed + repeat,
+        duration=spec.duration or None,
+        label=f"variant {variant.index}",
+        parameters=(("variant", variant.index), *variant.values),
+    )
+
+
 def spec_tasks(spec: SweepSpec, scenario: Scenario) -> list[RunTask]:
     """One task per (variant, repeat); each runs every controller of ``scenario``."""
-    by_path = {p.path: p for p in spec.parameters}
-    tasks = []
+    return [
+        _variant_task(spec, scenario, variant, repeat)
+        for variant in spec_variants(spec)
+        for repeat in range(spec.repeats)
+    ]
+
+
+def check_variants(spec: SweepSpec, scenario: Scenario) -> float:
+    """Bounds the sweep and validates every variant before anything runs; returns its
+    control steps in all. The run count (variants x repeats x controllers) is checked from
+    the sizes first (bounds.check_total_runs); then each variant's first task is built as a
+    worker builds it (``task_scenario``, without the sampled-loop check: its refusal is the
+    run's result), which refuses a value that does not fit, naming the variant, path and
+    value; then the steps of every run together (bounds.check_total_steps)."""
+    variants, sizes = spec.variant_count()
+    controllers = len(scenario.controllers)
+    runs = variants * spec.repeats * controllers
+    check_total_runs(
+        runs, f"{sizes} x repeats = {spec.repeats} x {controllers} controller(s)", what="sweep"
+    )
+    steps = 0.0
     for variant in spec_variants(spec):
-        overrides = tuple(by_path[path].assignment(value) for path, value in variant.values)
-        for repeat in range(spec.repeats):
-            tasks.append(
-                RunTask(
-                    scenario=scenario,
-                    overrides=overrides,
-                    seed=spec.seed + repeat,
-                    duration=spec.duration or None,
-                    label=f"variant {variant.index}",
-                    parameters=(("variant", variant.index), *variant.values),
-                )
-            )
-    return tasks
+        task = _variant_task(spec, scenario, variant, 0)
+        try:
+            built = task_scenario(task, check_stability=False)
+        except ScenarioError as e:
+            values = ", ".join(task.overrides)
+            raise SweepSpecError(f"variant {variant.index} ({values}): {e}") from None
+        per_run = control_steps(built.duration, built.environment.control_period)
+        steps += per_run * spec.repeats * len(built.controllers)
+    plant = "cell" if scenario.environment.has_geometry else "reduced"
+    return check_total_steps(steps, runs, plant=plant, what="sweep")
 
 
 #: Metric columns of sweep.csv after the parameters and the controller.

@@ -109,8 +109,10 @@ def _has_path(config: object, path: str) -> bool:
     return True
 
 
-def task_scenario(task: RunTask) -> Scenario:
-    """The task's scenario with its overrides, seed and duration applied (validated)."""
+def task_scenario(task: RunTask, *, check_stability: bool = True) -> Scenario:
+    """The task's scenario with its overrides, seed and duration applied (validated; with
+    ``check_stability=False`` without the sampled-loop check, as sweep and compare check
+    every task before anything runs: a failing stability check is a run's result)."""
     from avic_drake.scenario import apply_overrides
 
     scenario = task.scenario
@@ -125,7 +127,7 @@ def task_scenario(task: RunTask) -> Scenario:
         sets.append(f"random_seed={int(task.seed)}")
     if task.duration is not None:
         sets.append(f"duration={float(task.duration)!r}")
-    return apply_overrides(scenario, sets=sets)
+    return apply_overrides(scenario, sets=sets, check_stability=check_stability)
 
 
 def run_digest(columns: dict[str, np.ndarray]) -> str:
@@ -191,7 +193,8 @@ def _failed(task: RunTask, name: str, parameters: dict, seed: int, error: Except
         segments=[],
         summary=None,
         wall_time=0.0,
-        error=str(error).strip("'\""),
+        # str(KeyError("x")) is "'x'": the message is its argument (other messages whole).
+        error=str(error.args[0]) if isinstance(error, KeyError) and error.args else str(error),
     )
 
 
