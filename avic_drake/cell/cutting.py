@@ -42,11 +42,30 @@ import numpy as np
 from avic_drake.errors import ConfigError
 from avic_drake.process.helix_milling import HelixCut
 from avic_drake.process.material import PC_ABS, CuttingCoefficients, Material
-from avic_drake.validation import NONNEGATIVE, POSITIVE, Rule, check_fields
+from avic_drake.validation import NONNEGATIVE, POSITIVE, Rule, check_fields, check_int
 
 
 class MillingConfigError(ConfigError):
     """A milling parameter breaks a rule; the message names it."""
+
+
+#: Most teeth (flutes) of a cutter [-]: trimming end mills have 1-4, fine-pitch finishing
+#: mills a few dozen at most. The helix model keeps one column per tooth and slice.
+MAX_TEETH = 36
+#: Most axial slices of the helix model [-]: the midpoint rule's error falls as 1/n², and
+#: the default 12 already agrees with the closed form (``helix_milling.exact_forces``) to
+#: well under 1 %; 500 is far past any visible change.
+MAX_AXIAL_SLICES = 500
+#: Most force samples per control period [-]: the default 40 already resolves each tooth
+#: pass of the default cut (400 Hz) with 100 samples; 1000 resolve a 60 000 rpm,
+#: 36-tooth cut (36 kHz) with over 27 per pass at 1 kHz. Beyond, only the load time grows.
+MAX_SAMPLES_PER_PERIOD = 1000
+#: Most helix-model evaluations per control period, teeth × slices × samples (default
+#: 2 × 12 × 40 = 960): the cut's force table is built at load, one row of this many per
+#: distinct start angle (thousands at an irregular spindle speed: 3283 over 3.5 s of cut
+#: at 12345.6 rpm, 0.3-0.5 s to build at the default, 9-12 s at this bound on 2 loaded
+#: cores), so this keeps the load within seconds, never minutes.
+MAX_EVALUATIONS_PER_PERIOD = 20_000
 
 
 @dataclasses.dataclass(kw_only=True)
@@ -57,7 +76,7 @@ class MillingParams:
     enabled: bool = True
     # Spindle speed n [rpm]; > 0.
     spindle_speed: float = 12000.0
-    # Number of teeth (flutes) N; >= 1.
+    # Number of teeth (flutes) N; in [1, MAX_TEETH].
     number_of_teeth: int = 2
     # Feed per tooth f_z [mm]; > 0. The feed speed is f_z N n / 60 [mm/s].
     feed_per_tooth: float = 0.05
@@ -71,7 +90,8 @@ class MillingParams:
     up_milling: bool = True
     # Helix angle β of the flutes [deg]; in [0, 90). 0 is the straight-flute model.
     helix_angle: float = 30.0
-    # Axial slices of the helix model (disk elements over the axial depth); >= 1.
+    # Axial slices of the helix model (disk elements over the axial depth); in
+    # [1, MAX_AXIAL_SLICES].
     axial_slices: int = 12
     # Tangential, radial, axial cutting coefficients K_tc, K_rc, K_ac [N/mm²]; >= 0. None:
     # from the workpiece material (PC/ABS, avic_drake.process.material) at this helix angle,
@@ -91,7 +111,8 @@ class MillingParams:
     # Depth of the tool tip past the milling face along the tool axis [m] (cuts through).
     tool_tip_depth: float = 0.003
     # Force samples averaged over each control period (the plant holds the input constant
-    # for a step, so it receives the period's mean force, not an aliased sample); >= 1.
+    # for a step, so it receives the period's mean force, not an aliased sample); in
+    # [1, MAX_SAMPLES_PER_PERIOD], and teeth × slices × samples <= MAX_EVALUATIONS_PER_PERIOD.
     samples_per_period: int = 40
 
     def validate(self, prefix: str = "milling") -> None:
@@ -105,18 +126,29 @@ class MillingParams:
         )
         rules = dict.fromkeys(positive, POSITIVE)
         rules["helix_angle"] = Rule(lo=0.0, hi=90.0, hi_open=True, unit="deg")
-        rules["axial_slices"] = Rule(lo=1.0)
         check_fields(self, prefix, rules, error=MillingConfigError)
+        for name, most, why in (
+            ("number_of_teeth", MAX_TEETH, "a cutter has at most a few dozen teeth"),
+            ("axial_slices", MAX_AXIAL_SLICES, "slices of the helix model's midpoint rule"),
+            ("samples_per_period", MAX_SAMPLES_PER_PERIOD, "force samples per control period"),
+        ):
+            check_int(
+                getattr(self, name), f"{prefix}.{name}", 1, most, why=why, error=MillingConfigError
+            )
+        evaluations = self.number_of_teeth * self.axial_slices * self.samples_per_period
+        if evaluations > MAX_EVALUATIONS_PER_PERIOD:
+            raise MillingConfigError(
+                f"{prefix}: number_of_teeth × axial_slices × samples_per_period = "
+                f"{self.number_of_teeth} × {self.axial_slices} × {self.samples_per_period} = "
+                f"{evaluations} must be <= {MAX_EVALUATIONS_PER_PERIOD} (helix-model "
+                "evaluations per control period; the cut's force table is built at load)"
+            )
         # The coefficients are ``float | None`` (None: the material's), which check_fields
         # leaves alone; a given value is checked here.
         for name in ("k_tc", "k_rc", "k_ac", "k_te", "k_re", "k_ae"):
             value = getattr(self, name)
             if value is not None:
                 NONNEGATIVE.check(value, f"{prefix}.{name}", error=MillingConfigError)
-        if self.number_of_teeth < 1:
-            raise MillingConfigError(
-                f"{prefix}.number_of_teeth must be >= 1, got {self.number_of_teeth}"
-            )
         if not 0 < self.radial_engagement <= 1:
             raise MillingConfigError(
                 f"{prefix}.radial_engagement (a_e/D) must be in (0, 1], "
@@ -126,10 +158,6 @@ class MillingParams:
             raise MillingConfigError(
                 f"{prefix}.start_time must be >= approach_duration = {self.approach_duration} s, "
                 f"got {self.start_time}"
-            )
-        if self.samples_per_period < 1:
-            raise MillingConfigError(
-                f"{prefix}.samples_per_period must be >= 1, got {self.samples_per_period}"
             )
 
     def coefficients(self, material: Material = PC_ABS) -> CuttingCoefficients:

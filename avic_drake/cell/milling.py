@@ -128,7 +128,11 @@ def PeriodMeanForces(
     offsets = (np.arange(params.samples_per_period) + 0.5) / params.samples_per_period
     angles = omega * period * offsets
     means = np.empty((len(unique), 3))
-    chunk = 512
+    # Rows per chunk: at most 2^19 (angle, tooth, slice) entries per temporary array
+    # (4 MiB each; the default cut's 960 per row gives the 512 rows this always used).
+    chunk = max(
+        1, min(512, 2**19 // (len(angles) * model.cut.number_of_teeth * model.cut.axial_slices))
+    )
     for i in range(0, len(unique), chunk):
         theta = unique[i : i + chunk, None] + angles[None, :]
         means[i : i + chunk] = model.forces(theta).mean(axis=1)
