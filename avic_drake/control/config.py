@@ -73,7 +73,8 @@ class AdaptiveVariableImpedance:
     # Moving average over this many samples on the measured force every part of AVIC acts
     # on (control/ripple_filter.py): zeros at the multiples of 1 / (W T), 20 at 1 kHz
     # removes every tooth-passing frequency that is a multiple of 50 Hz; its group delay
-    # (W - 1) T / 2 joins the loop dead time. Integer in [0, 1000]; 1 = none (the paper);
+    # (W - 1) T / 2 joins the loop dead time. Integer in [0, MAX_WINDOW = 50] (the sampled
+    # check's cost grows with W³: ``ripple_filter.MAX_WINDOW``); 1 = none (the paper);
     # 0 = automatic, the window of the cell's tooth-passing frequency
     # (``ripple_filter.tooth_window``), resolved by a TrimmingCell with milling on and
     # refused elsewhere.
@@ -151,7 +152,8 @@ class AdaptiveVariableImpedance:
         if isinstance(window, bool) or not isinstance(window, int) or not 0 <= window <= MAX_WINDOW:
             raise ControllerConfigError(
                 f"{self.name}.force_filter_window must be an integer in [0, {MAX_WINDOW}] "
-                f"[samples] (0 = automatic, in a milling cell), got {window!r}"
+                "[samples] (0 = automatic, in a milling cell; the sampled check at load "
+                f"grows with the window's cube), got {window!r}"
             )
         if not isinstance(self.damp_reference_velocity, bool):
             raise ControllerConfigError(

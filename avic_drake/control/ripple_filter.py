@@ -46,8 +46,15 @@ __all__ = [
     "tooth_window",
 ]
 
-#: Longest window accepted [samples] (1 s at 1 kHz).
-MAX_WINDOW = 1000
+#: Longest window accepted [samples] (50 ms at 1 kHz). The sampled stability check at load
+#: gives every sample of the window a state of the closed loop (:func:`prefiltered`), and
+#: computes the poles of that (W + 3)-square matrix for every mode, frozen-damping member
+#: and stiffness point (1625 eigenvalue problems for trimming_cell's AVIC): the cost grows
+#: with W³. ``avic-drake check trimming_cell`` took 1.7 s at W = 1, 2.7 s at 40-50, 4.6 s
+#: at 64, 11.7 s at 80, 18.5 s at 100 and would take about an hour at 1000 (2 loaded
+#: cores); 50 keeps the load within about a second of the unfiltered one. The automatic
+#: window (:func:`tooth_window`, 20-25 samples at 1 kHz on the cells' cuts) stays below it.
+MAX_WINDOW = 50
 #: ``force_filter_window`` value meaning "the tooth-passing window of the cell's milling"
 #: (:func:`tooth_window`, resolved by ``TrimmingCell.resolve_controller``).
 AUTO_WINDOW = 0
@@ -109,9 +116,10 @@ def tooth_window(frequency: float, period: float) -> int:
     leave at most TOOTH_GAIN_TOLERANCE of the ripple (W T a whole number of periods removes
     every harmonic too). At 1 kHz: 20 at 50 Hz (one period), 25 at 40 Hz, 20 at 400 Hz
     (eight), 20 at 150 Hz (three). Of TOOTH_MAX_PERIODS candidates, if none is within the
-    tolerance, the one of least gain; none longer than TOOTH_MAX_SPAN. 1 (no filter) where
+    tolerance, the one of least gain; none longer than TOOTH_MAX_SPAN or MAX_WINDOW
+    samples. 1 (no filter) where
     no window can help: f <= 0, f T a whole number (the ripple aliases to a constant
-    force), or no candidate up to TOOTH_MAX_SPAN.
+    force), or no candidate up to that length.
 
     Why a minimum span: the window is also the low-pass that keeps the cell AVIC's loop
     below the cell's own dynamics (robot inner loop, panel), which the sampled check does
