@@ -20,10 +20,15 @@ wrote, naming the path, with an :class:`~avic_drake.errors.OutputFolderError`.
 4. on any exception before ``commit`` (KeyboardInterrupt included) the staging folder is
    deleted and the target is untouched, byte for byte.
 
-Replacing a folder deletes what was in it, so only a run folder is replaced: one that is
-empty, or holds a ``metrics.json`` and no sub-folder; if that ``metrics.json`` has a
-``manifest`` (the files its run wrote), nothing outside the manifest. ``manifest()`` lists
-the files staged so far, for metrics.json.
+Replacing a folder deletes what was in it, so only a folder that is provably an earlier
+run's is replaced: one that is empty, or holds a ``metrics.json`` whose ``manifest`` (the
+files its run wrote, ``metrics.json`` among them) covers every entry, and no sub-folder.
+A ``metrics.json`` without a manifest (another tool's, or not JSON) does not make a run
+folder: such a folder is refused, naming it. ``manifest()`` lists the files staged so far,
+for metrics.json.
+
+A target that is a symbolic link is written through: the run replaces the folder the link
+points to (staged beside it, locked beside it) and the link stays as it is.
 """
 
 import contextlib
@@ -44,7 +49,9 @@ from avic_drake.errors import FolderBusyError, OutputFolderError
 METRICS_FILE = "metrics.json"
 
 
-def _deepest_existing(path: pathlib.Path, shown: pathlib.Path) -> pathlib.Path:
+def _deepest_existing(
+    path: pathlib.Path, shown: pathlib.Path, option: str = "--output"
+) -> pathlib.Path:
     """The longest existing prefix of ``path`` (raises OutputFolderError under a file)."""
     probe = path
     while not probe.exists() and not probe.is_symlink():
@@ -53,12 +60,12 @@ def _deepest_existing(path: pathlib.Path, shown: pathlib.Path) -> pathlib.Path:
         probe = probe.parent
     if probe != path and not probe.is_dir():
         raise OutputFolderError(
-            f"--output {shown}: {probe} is a file, so no folder can be made under it"
+            f"{option} {shown}: {probe} is a file, so no folder can be made under it"
         )
     return probe
 
 
-def _probe_writable(folder: pathlib.Path, target: pathlib.Path) -> None:
+def _probe_writable(folder: pathlib.Path, target: pathlib.Path, option: str = "--output") -> None:
     """Make and remove a temporary folder in ``folder``: the truest test (root ignores modes)."""
     try:
         probe = tempfile.mkdtemp(dir=folder, prefix=".avic-drake-probe-")
@@ -67,7 +74,7 @@ def _probe_writable(folder: pathlib.Path, target: pathlib.Path) -> None:
         reason = e.strerror or str(e)
         if e.errno in (errno.EROFS,):
             reason = "read-only file system"
-        raise OutputFolderError(f"--output {target}: cannot write in {folder} ({reason})") from None
+        raise OutputFolderError(f"{option} {target}: cannot write in {folder} ({reason})") from None
 
 
 def _listed_manifest(metrics: pathlib.Path) -> list[str] | None:
@@ -81,10 +88,22 @@ def _listed_manifest(metrics: pathlib.Path) -> list[str] | None:
     return None
 
 
+def resolved_target(target: pathlib.Path) -> pathlib.Path:
+    """The absolute folder a run into ``target`` writes: a symbolic link's target (so the
+    folder swap replaces the folder, not the link), else ``target`` itself."""
+    absolute = pathlib.Path(os.path.abspath(target))
+    if not absolute.is_symlink():
+        return absolute
+    real = pathlib.Path(os.path.realpath(absolute))
+    if real.is_symlink():
+        raise OutputFolderError(f"--output {target}: is a symbolic link that never ends (a loop)")
+    return real
+
+
 def check_output_folder(target: pathlib.Path) -> None:
     """Refuse, before anything runs, a target a run cannot write or must not replace."""
     shown = pathlib.Path(target)
-    target = pathlib.Path(os.path.abspath(shown))
+    target = resolved_target(shown)
     if target.exists() and not target.is_dir():
         raise OutputFolderError(f"--output {shown}: is an existing file, not a folder")
     existing = _deepest_existing(target, shown)
@@ -105,17 +124,36 @@ def check_output_folder(target: pathlib.Path) -> None:
                     "a run replaces its folder: move it or choose another"
                 )
             manifest = _listed_manifest(metrics)
-            if manifest is not None:
-                extra = [n for n in entries if n not in manifest and n != METRICS_FILE]
-                if extra:
-                    raise OutputFolderError(
-                        f"--output {shown}: holds {extra[0]!r}, which its run did not write; "
-                        "a run replaces its folder: move it or choose another"
-                    )
+            if manifest is None or METRICS_FILE not in manifest:
+                raise OutputFolderError(
+                    f"--output {shown}: the folder is not empty and its {METRICS_FILE} has no "
+                    "manifest of an avic-drake run, so it is not a run folder; a run replaces "
+                    "its folder: choose a new or empty one"
+                )
+            extra = [n for n in entries if n not in manifest]
+            if extra:
+                raise OutputFolderError(
+                    f"--output {shown}: holds {extra[0]!r}, which its run did not write; "
+                    "a run replaces its folder: move it or choose another"
+                )
         _probe_writable(target.parent, shown)
         _probe_writable(target, shown)  # the old folder's files must be deletable
     else:
         _probe_writable(existing, shown)
+
+
+def check_output_file(path: pathlib.Path, option: str) -> None:
+    """Refuse, before anything runs, a file path (``option``'s value) that cannot be written:
+    a folder, under a file, or in a folder that cannot be written (OutputFolderError)."""
+    shown = pathlib.Path(path)
+    target = pathlib.Path(os.path.abspath(shown))
+    if target.is_dir():
+        raise OutputFolderError(f"{option} {shown}: is a folder; give a file name in it")
+    existing = _deepest_existing(target, shown, option)
+    folder = target.parent if existing == target else existing
+    _probe_writable(folder, shown, option)
+    if existing == target and not os.access(target, os.W_OK):
+        raise OutputFolderError(f"{option} {shown}: the existing file cannot be written")
 
 
 @contextlib.contextmanager
@@ -136,7 +174,7 @@ class RunFolder:
 
     def __init__(self, target: pathlib.Path):
         self.shown = pathlib.Path(target)
-        self.target = pathlib.Path(os.path.abspath(target))
+        self.target = resolved_target(self.shown)
         self._lock_fd: int | None = None
         self._staging: pathlib.Path | None = None
         self.committed = False

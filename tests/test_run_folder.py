@@ -130,10 +130,14 @@ def test_a_folder_no_run_wrote_is_never_replaced(tmp_path):
         check_output_folder(run)
     legacy = tmp_path / "legacy"
     _old_run(legacy, {"IC.csv": "x", "AVIC_eps2.csv": "y"}, manifest=False)
-    check_output_folder(legacy)  # an earlier run without a manifest: replaced
-    (legacy / "sub").mkdir()
-    with pytest.raises(OutputFolderError, match=r"holds the folder 'sub'"):
+    # A metrics.json without a manifest is not provably a run's (another tool's): refused.
+    with pytest.raises(OutputFolderError, match="has no manifest of an avic-drake run"):
         check_output_folder(legacy)
+    (run / "notes.txt").unlink()
+    check_output_folder(run)  # an earlier run, its manifest covering every file: replaced
+    (run / "sub").mkdir()
+    with pytest.raises(OutputFolderError, match=r"holds the folder 'sub'"):
+        check_output_folder(run)
     empty = tmp_path / "empty"
     empty.mkdir()
     check_output_folder(empty)
