@@ -356,3 +356,12 @@ class TrimmingCell:
             {"frames_per_second": Rule(lo=1.0, hi=120.0, unit="1/s")},
             error=CellConfigError,
         )
+        if not (isinstance(self.directives, str) and self.directives):
+            raise CellConfigError(
+                f"{prefix}.directives must be a model directives file (package:// URL or "
+                f"path), got {self.directives!r}"
+            )
+        # Imported here: pydrake's parser, which the config's types do not need.
+        from avic_drake.cell.models import CheckCellModels
+
+        CheckCellModels(self.directives, f"{prefix}.directives")

@@ -19,6 +19,7 @@ import pathlib
 import numpy as np
 from pydrake.math import RigidTransform
 from pydrake.multibody.parsing import (
+    FlattenModelDirectives,
     LoadModelDirectives,
     ModelInstanceInfo,
     Parser,
@@ -26,7 +27,7 @@ from pydrake.multibody.parsing import (
 )
 from pydrake.multibody.plant import MultibodyPlant
 
-from avic_drake.cell.names import CELL_DIRECTIVES_URL, PACKAGE_NAME
+from avic_drake.cell.names import CELL_DIRECTIVES_URL, PACKAGE_NAME, ROBOTS, WORKPIECE
 from avic_drake.errors import ConfigError
 
 #: The models folder of the installed package (``models/`` of the source tree).
@@ -101,10 +102,24 @@ def _DirectiveModels(directives_file: str) -> dict[str, str]:
     if not path.is_file():
         raise ModelError(f"{directives_file}: model directives file not found")
     try:
-        directives = LoadModelDirectives(str(path))
+        directives = FlattenModelDirectives(LoadModelDirectives(str(path)), parser.package_map())
     except (RuntimeError, ValueError, OSError) as err:
         raise ModelError(f"{path}: {_FirstLine(err)}") from None
     return {d.add_model.name: d.add_model.file for d in directives.directives if d.add_model}
+
+
+def CheckCellModels(directives_file: str, field: str = "directives") -> None:
+    """ModelError unless the directives (nested ``add_directives`` included) add every model
+    instance the cell builds on (``names.WORKPIECE`` and ``names.ROBOTS``), naming the first
+    missing one, ``field`` and the file: the builder would otherwise stop in Drake."""
+    models = _DirectiveModels(directives_file)
+    for name in (WORKPIECE, *ROBOTS):
+        if name not in models:
+            has = ", ".join(repr(n) for n in models) or "none"
+            raise ModelError(
+                f"{field} = {directives_file}: adds no model instance named {name!r}, which "
+                f"the cell needs (it adds {has}; needed: {', '.join((WORKPIECE, *ROBOTS))})"
+            )
 
 
 @functools.lru_cache(maxsize=32)
