@@ -38,7 +38,8 @@ class SurfaceMotion:
 
     # Amplitude of the surface's sinusoidal motion [m].
     amplitude: float = 0.0
-    # Its frequency [Hz]; >= 0.
+    # Its frequency [Hz]; in [0, 1/(2 T)), T the control period (ReducedEnvironment.validate:
+    # at or above the Nyquist frequency the sampled motion aliases).
     frequency: float = 0.0
     # Steady drift of the surface along the normal [m/s].
     velocity: float = 0.0
@@ -80,12 +81,21 @@ class ReducedEnvironment:
             error=ScheduleError,
         )
         self.stiffness.validate(f"{prefix}.stiffness", minimum=0.0, strict=True)
+        nyquist = 0.5 / self.control_period
         check_fields(
             self.surface,
             f"{prefix}.surface",
             {
                 "amplitude": Rule(unit="m"),
-                "frequency": Rule(lo=0.0, unit="Hz"),
+                "frequency": Rule(
+                    lo=0.0,
+                    hi=nyquist,
+                    hi_open=True,
+                    unit="Hz",
+                    why=f"below the Nyquist frequency 1/(2 T) of control_period T = "
+                    f"{self.control_period:g} s: the plant and the log sample the surface "
+                    "once per period, so a faster motion aliases",
+                ),
                 "velocity": Rule(unit="m/s"),
             },
             error=ScheduleError,
