@@ -8,6 +8,17 @@ support point it pushes the panel with a known force F along the pad's direction
 solve K q = Jᵀ F n (J: the plant's Jacobian of the point), then the point's displacement δ by
 the plant's forward kinematics at q, and the stiffness F / δ, beside the linear 1 / (J K⁻¹ Jᵀ)
 (:func:`~avic_drake.process.panel_plant.support_stiffness`).
+
+Valid forces. The static solve is the joint springs' linear law, which holds only while every
+panel joint stays within its position limits (``panel_hinge`` ±0.2 rad, the flexible panel's
+joints ±0.5 rad): beyond them the run's plant stops at the limit, and the forward kinematics
+of an angle far past it fold back (10 kN at support_point_1 of trimming_cell gave
+F/δ = -489345 N/m). The joint displacement is linear in F, so each support point has a
+largest valid force, F_max = min over joints of |limit - q0| / |dq/dF|: 90 N at
+trimming_cell's support_point_1 and 30 N at its softest, support_point_2 (451 N and 86 N on
+trimming_cell_flexible); within them F/δ stays within 1 % of the linear stiffness. A larger
+``force`` raises :class:`ProbeForceError` (exit 2) naming the point,
+the joint, the angle and F_max, instead of printing a stiffness that means nothing.
 """
 
 from __future__ import annotations
@@ -21,12 +32,42 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from avic_drake.cell.config import FlexiblePanel, TrimmingCell
 from avic_drake.cell.models import LoadCellModels
 from avic_drake.cell.names import SUPPORT_POINTS, WORKPIECE
+from avic_drake.errors import ConfigError
 from avic_drake.process.flexible_panel import FlexiblePanelParams
 from avic_drake.process.panel_plant import (
     modal_frequencies,
     panel_mass_and_stiffness,
     support_stiffness,
 )
+
+
+class ProbeForceError(ConfigError):
+    """The probe force takes a panel joint past its limit, where the static solve is void."""
+
+
+def _check_within_limits(plant, workpiece, q0, dq_per_newton, force, point) -> None:
+    """ProbeForceError if q0 + force · dq/dF leaves a workpiece joint's position limits."""
+    largest, worst = np.inf, None
+    for index in plant.GetJointIndices(workpiece):
+        joint = plant.get_joint(index)
+        if joint.num_positions() != 1:
+            continue
+        i = joint.position_start()
+        lower, upper = joint.position_lower_limits()[0], joint.position_upper_limits()[0]
+        rate = dq_per_newton[i]
+        if rate == 0.0:
+            continue
+        room = (upper if rate > 0 else lower) - q0[i]
+        allowed = room / rate
+        if allowed < largest:
+            largest, worst = allowed, (joint.name(), lower, upper, q0[i] + force * rate)
+    if worst is not None and force > largest:
+        name, lower, upper, angle = worst
+        raise ProbeForceError(
+            f"--force {force:g} N at {point} turns {name} to {angle:.4g} rad, beyond its limit "
+            f"[{lower:g}, {upper:g}] rad, where the joint-spring solve is not valid: the "
+            f"largest valid force at {point} is {largest:.4g} N"
+        )
 
 
 @dataclasses.dataclass
@@ -70,7 +111,8 @@ class PanelProbe:
 
 
 def ProbePanel(cell: TrimmingCell, force: float | None = None, modes: int = 3) -> PanelProbe:
-    """Pushes each support point with ``force`` (default: the supervisor's hold force)."""
+    """Pushes each support point with ``force`` (default: the supervisor's hold force);
+    ProbeForceError if it takes a panel joint past its limit (module docstring)."""
     force = cell.supervisor.hold_force if force is None else force
     plant = MultibodyPlant(time_step=0.0)
     LoadCellModels(plant, cell.directives)
@@ -96,14 +138,16 @@ def ProbePanel(cell: TrimmingCell, force: float | None = None, modes: int = 3) -
             plant.world_frame(),
         )
         tau = jacobian[:, indices].T @ (force * n_W)
-        q = q0.copy()
         v_to_q = {
             plant.get_joint(j).velocity_start(): plant.get_joint(j).position_start()
             for j in plant.GetJointIndices(workpiece)
             if plant.get_joint(j).num_velocities() == 1
         }
         q_index = [v_to_q[v] for v in indices]
-        q[q_index] += np.linalg.solve(stiffness, tau)
+        dq_per_newton = np.zeros_like(q0)
+        dq_per_newton[q_index] = np.linalg.solve(stiffness, tau / force)
+        _check_within_limits(plant, workpiece, q0, dq_per_newton, force, name)
+        q = q0 + force * dq_per_newton
         plant.SetPositions(context, q)
         deflection = float(
             n_W @ (frame.CalcPoseInWorld(context).translation() - X_WS0.translation())
