@@ -30,6 +30,7 @@ import time
 from collections.abc import Callable
 
 from avic_drake.benchmarking import machine_description
+from avic_drake.run_folder import check_output_file
 
 __all__ = ["BENCH_KEYS", "Measurement", "measurements", "run_bench"]
 
@@ -138,8 +139,12 @@ def run_bench(
     out=None,
 ) -> dict:
     """Measures the figures (``only`` a subset of BENCH_KEYS), prints each as it comes,
-    writes ``json_path`` if given; returns the document ``{"machine", "figures", ...}``."""
+    writes ``json_path`` if given (checked first: OutputFolderError, before anything is
+    measured, for a folder, a path under a file or an unwritable folder); returns the
+    document ``{"machine", "figures", ...}``."""
     out = sys.stdout if out is None else out
+    if json_path is not None:  # before anything is measured
+        check_output_file(json_path, "--json")
     chosen = measurements()
     if only:
         unknown = sorted(set(only) - set(BENCH_KEYS))
