@@ -269,6 +269,15 @@ def _set_one(scenario: Scenario, assignment: str) -> Scenario:
     text = f"{last}: {value.strip()}\n"
     try:
         raw = parse(text, f"--set {path}", error=ScenarioError)
+        extra = [key for key in raw if key != last] if isinstance(raw, dict) else []
+        if not isinstance(raw, dict) or extra:
+            # A newline in the value ('0.2\nrandom_seed: 5') would set a second field that
+            # nothing type-checks.
+            also = f", but it also sets {extra[0]!r}" if extra else ""
+            raise ScenarioError(
+                f"--set {path}: the value must be one YAML value for {last}{also} "
+                f"(a newline in the value?), got {value!r}"
+            )
         try:
             check_schema(schema_fields(type(node))[last], raw[last], path, error=ScenarioError)
         except ScenarioError as e:
