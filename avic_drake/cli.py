@@ -58,7 +58,11 @@ def _parser() -> argparse.ArgumentParser:
         "--force",
         type=float,
         default=None,
-        help="push force at each support point [N] (default: the supervisor's hold force)",
+        help=(
+            "push force at each support point [N] (default: the supervisor's hold force); "
+            "at most what keeps every panel joint within its limits (trimming_cell: 90 N "
+            "at support_point_1, 30 N at support_point_2), else exit 2"
+        ),
     )
     check = commands.add_parser(
         "check", help="print the sampled-loop stability margins of every controller"
