@@ -287,8 +287,10 @@ class TrimmingCell:
         try:
             self._validate(prefix)
         except (ValueError, MillingConfigError) as e:
-            if isinstance(e, CellConfigError):
-                raise
+            from avic_drake.cell.models import ModelError
+
+            if isinstance(e, CellConfigError | ModelError):
+                raise  # a model file's own error names the file (tests/test_cell.py)
             raise CellConfigError(str(e)) from None
 
     def _validate(self, prefix: str) -> None:
