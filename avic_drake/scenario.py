@@ -19,7 +19,7 @@ from pydrake.common.yaml import yaml_load_typed
 
 from avic_drake.bounds import check_delay_samples, check_run_cost
 from avic_drake.cell.config import TrimmingCell
-from avic_drake.control.baseline_loops import seraji_servo_note
+from avic_drake.control.baseline_loops import seraji_memory_line, seraji_servo_note
 from avic_drake.control.config import (
     AdaptiveVariableImpedance,
     ConstantImpedance,
@@ -27,6 +27,7 @@ from avic_drake.control.config import (
 )
 from avic_drake.control.fuzzy import FuzzyDampingInference
 from avic_drake.control.sampled_stability import (
+    SampledStabilityError,
     StabilityMargin,
     analyze_controller,
     check_margins,
@@ -78,6 +79,8 @@ class Scenario:
             self._validate()
             if check_stability:
                 check_margins(self.stability_margins())
+                for line in self.refusals():
+                    raise SampledStabilityError(line)
         except ScenarioError:
             raise
         except ConfigError as e:  # every module's own error, one family
@@ -104,11 +107,36 @@ class Scenario:
         stiffness_range, stiffnesses = self.environment.stability_stiffnesses()
         return (None if stiffness_range is None else tuple(stiffness_range)), tuple(stiffnesses)
 
+    def _seraji_memory_lines(self) -> list[tuple[bool, str]]:
+        """``baseline_loops.seraji_memory_line`` of every Seraji controller, on the
+        stiffest k_e checked (where its impedance is least damped)."""
+        grid = stiffness_grid(*self._checked_stiffnesses())
+        lines = []
+        for controller in self.controllers:
+            if isinstance(controller, SerajiIndirectAdaptive):
+                line = seraji_memory_line(
+                    controller,
+                    self.environment.control_period,
+                    delay=self.sensor.delay,
+                    lag_time_constant=self.sensor.lag_time_constant,
+                    stiffness=max(grid),
+                )
+                if line is not None:
+                    lines.append(line)
+        return lines
+
+    def refusals(self) -> list[str]:
+        """What the sampled check refuses beyond the margins, one line each: Seraji's RLS
+        memory against the loop dead time on a lightly damped impedance
+        (``baseline_loops.seraji_memory_line``). ``validate`` raises the first."""
+        return [line for refused, line in self._seraji_memory_lines() if refused]
+
     def notes(self) -> list[str]:
         """What loads but deserves a word, one line each; printed by ``check`` and, on
         stderr, by ``run``: a force filter window that leaves the cell's tooth-passing
         ripple in (``TrimmingCell.filter_notes``), and what the sampled check passes but
-        does not cover (Seraji's first press: ``baseline_loops.seraji_servo_note``)."""
+        does not cover (Seraji's first press: ``baseline_loops.seraji_servo_note``; its
+        estimator memory: ``baseline_loops.seraji_memory_line``)."""
         grid = stiffness_grid(*self._checked_stiffnesses())
         notes = self.environment.filter_notes(self.controllers)
         for controller in self.controllers:
@@ -122,6 +150,7 @@ class Scenario:
                 )
                 if note is not None:
                     notes.append(note)
+        notes += [line for refused, line in self._seraji_memory_lines() if not refused]
         return notes
 
     def _validate(self) -> None:

@@ -21,9 +21,40 @@ configurations that the check passes (k_d 1e4..1e8 N/m, b_d 10..1000, k_e 50..1e
 diverged, lost contact or settled off f_d, against 1 of the 22 below 1. The check does not
 refuse these, since 42 of the 86 ran well, among them the tuned Seraji1997 on the matrix's
 lag_10ms_noise_0.1 (ω_n T_d = 1.68). It names them in a note instead.
+
+Seraji's estimator memory (:func:`seraji_memory_line`). Frozen estimates also assume the
+RLS adapts slowly compared with the loop. With forgetting λ_f its memory is 1 / (1 - λ_f)
+samples; where that is under a couple of loop dead times T_d / T, the estimates follow the
+delayed force (regressed on the current position) within one swing of the impedance
+m_d s² + b_d s + (k_d + k_e), and on a lightly damped one the reference they set pumps it:
+the audit case (T = 0.7 ms, 4.59 ms delay, λ_f = 0.913: 11.5 samples against 8.06,
+ζ = 0.062 at k_e = 1418 N/m) passes with |z| = 0.9986 and limit-cycles 0 <-> 2.2 N with
+contact loss; λ_f = 0.995, or no delay, settles. Measured on 410 random configurations
+that the check passed without the servo note (``python docs/seraji_memory_draws.py
+--family broad|damped|corner|confirm``, 4-8 s Drake runs; failed = not stable by
+summary.py, or swinging more than 10 % of f_d in the last 20 %), failed / drawn by ζ on the
+stiffest k_e checked and memory / T_d:
+
+    ζ, memory / T_d: <1    1-1.5   1.5-2   2-3    3-5    5-10   >=10
+    < 0.05           12/12   6/6     5/5     2/3    1/3    2/3    1/12
+    0.05-0.1         15/17   5/7     5/5     2/6    0/1    1/4    2/16
+    0.1-0.2           7/11   6/9     0/6     0/13   0/3    0/6    2/22
+    0.2-0.5           0/7    1/5     0/3     1/8    0/5    1/5    4/45
+    >= 0.5            0/9    0/7     0/5     0/7    0/12   0/16   0/106
+
+Memory / T_d alone does not separate them (below 2, 61 of 78 failed at ζ < 0.2, 1 of 36
+at ζ >= 0.2); with ζ it does. So the check refuses memory < SERAJI_MEMORY_FACTOR = 2 T_d
+at ζ < SERAJI_MEMORY_REFUSE_DAMPING = 0.1: 48 of 52 failed (20 of 22 in the draws the rule
+was chosen on, 28 of 30 in the ``confirm`` family drawn after). Between ζ 0.1 and
+SERAJI_MEMORY_NOTE_DAMPING = 0.2 it is a note (13 of 26 failed); 20 of the other 332
+failed. ζ is taken on the stiffest k_e checked, where it is least. Not covered: the 16
+runs steady but more than 10 % off f_d (slow adaptation; a force held under the 0.2 N
+contact threshold, where the RLS does not update).
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -37,10 +68,25 @@ from avic_drake.control.seraji import SerajiIndirectAdaptive, seraji_impedance_m
 #: ω_n T_d at or above which Seraji's servo outruns its loop dead time (module docstring).
 SERAJI_SERVO_LIMIT = 1.0
 
+#: Seraji's estimator memory (module docstring): the RLS memory 1 / (1 - λ_f) below
+#: SERAJI_MEMORY_FACTOR loop dead times (both in samples) on an impedance whose damping
+#: ratio on the stiffest k_e checked is below SERAJI_MEMORY_REFUSE_DAMPING is refused; below
+#: SERAJI_MEMORY_NOTE_DAMPING it is noted.
+SERAJI_MEMORY_FACTOR = 2.0
+SERAJI_MEMORY_REFUSE_DAMPING = 0.1
+SERAJI_MEMORY_NOTE_DAMPING = 0.2
+#: Measured by docs/seraji_memory_draws.py (module docstring), quoted in the lines.
+SERAJI_MEMORY_REFUSE_RATE = "48 of 52 such random configurations diverged or limit-cycled"
+SERAJI_MEMORY_NOTE_RATE = (
+    "13 of 26 such random configurations diverged or limit-cycled, "
+    "20 of 332 with more memory or damping"
+)
+
 #: Mode names in the margins table and in the one-line failure.
 DUAN_MODE = "adaptive-damping"
 JUNG_MODE = "adaptive-reference"
 SERAJI_MODE = "impedance"
+SERAJI_ESTIMATOR_MODE = "estimator"
 
 
 def duan_controller(config: DuanAdaptiveImpedance, period: float) -> DiscreteController:
@@ -112,6 +158,52 @@ def seraji_servo_note(
         f"{config.initial_stiffness:g} N/m ends before the sensor reports it, a transient "
         "the frozen-estimate check does not cover (44 of 86 such random configurations "
         "failed in simulation, 1 of 22 below; control/baseline_loops.py)"
+    )
+
+
+def seraji_memory(
+    config: SerajiIndirectAdaptive,
+    period: float,
+    *,
+    delay: float = 0.0,
+    lag_time_constant: float = 0.0,
+    stiffness: float,
+) -> tuple[float, float, float]:
+    """(RLS memory 1 / (1 - λ_f) [samples], loop dead time T_d / T [samples], ζ of
+    m_d s² + b_d s + (k_d + k_e) at ``stiffness``); the memory is inf at λ_f = 1."""
+    imp = config.impedance
+    memory = math.inf if config.forgetting >= 1.0 else 1.0 / (1.0 - config.forgetting)
+    dead = loop_dead_time(period, delay, lag_time_constant) / period
+    zeta = imp.damping / (2.0 * math.sqrt((imp.stiffness + stiffness) * imp.mass))
+    return memory, dead, zeta
+
+
+def seraji_memory_line(
+    config: SerajiIndirectAdaptive,
+    period: float,
+    *,
+    delay: float = 0.0,
+    lag_time_constant: float = 0.0,
+    stiffness: float,
+) -> tuple[bool, str] | None:
+    """(refused, one line) when Seraji's RLS forgets within SERAJI_MEMORY_FACTOR loop dead
+    times on a lightly damped impedance (module docstring): refused below
+    SERAJI_MEMORY_REFUSE_DAMPING, a note below SERAJI_MEMORY_NOTE_DAMPING; None otherwise."""
+    memory, dead, zeta = seraji_memory(
+        config, period, delay=delay, lag_time_constant=lag_time_constant, stiffness=stiffness
+    )
+    if not (zeta < SERAJI_MEMORY_NOTE_DAMPING and memory < SERAJI_MEMORY_FACTOR * dead):
+        return None
+    refused = zeta < SERAJI_MEMORY_REFUSE_DAMPING
+    floor = SERAJI_MEMORY_REFUSE_DAMPING if refused else SERAJI_MEMORY_NOTE_DAMPING
+    rate = SERAJI_MEMORY_REFUSE_RATE if refused else SERAJI_MEMORY_NOTE_RATE
+    return refused, (
+        f"{config.name}: {SERAJI_ESTIMATOR_MODE} mode at k_e = {stiffness:.6g} N/m, "
+        f"T = {period:g} s: RLS memory 1 / (1 - forgetting) = {memory:.3g} samples < "
+        f"{SERAJI_MEMORY_FACTOR:g} x loop dead time {dead:.3g} samples, impedance zeta = "
+        f"{zeta:.3g} < {floor:g} (forgetting = {config.forgetting:g}): the estimates follow "
+        "the delayed force within the impedance's ringing, which the frozen-estimate check "
+        f"does not cover ({rate}; control/baseline_loops.py)"
     )
 
 

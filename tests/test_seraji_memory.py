@@ -1,0 +1,131 @@
+"""Seraji's RLS memory against the loop dead time (``baseline_loops.seraji_memory_line``).
+
+The audit case: T = 0.7 ms behind a 4.59 ms delay, forgetting 0.913 (memory 11.5 samples
+against a loop dead time of 8.06), ζ = 0.062 on k_e = 1418 N/m. The frozen-estimate check
+passes it (|z| = 0.9986); the run limit-cycles 0 <-> 2.2 N with contact loss. Forgetting
+0.995 settles.
+"""
+
+import dataclasses
+import sys
+
+import pytest
+
+from avic_drake.control.seraji import SerajiImpedanceParams, SerajiIndirectAdaptive
+from avic_drake.plants.reduced import ReducedEnvironment
+from avic_drake.scenario import Scenario, ScenarioError
+from avic_drake.schedule import Schedule
+from avic_drake.simulation import simulate_controller
+from avic_drake.summary import summarize_run
+from avic_drake.systems.sensor import SensorParams
+
+AUDIT_LINE = (
+    "Seraji1997: estimator mode at k_e = 1418.12 N/m, T = 0.0007 s: RLS memory 1 / (1 - "
+    "forgetting) = 11.5 samples < 2 x loop dead time 8.06 samples, impedance zeta = 0.062 "
+    "< 0.1 (forgetting = 0.913032)"
+)
+
+
+def _audit(forgetting: float = 0.9130323225284109, damping: float = 44.4209438361865):
+    seraji = SerajiIndirectAdaptive(
+        impedance=SerajiImpedanceParams(
+            mass=9.473012988522337, damping=damping, stiffness=12144.66993370528
+        ),
+        forgetting=forgetting,
+        initial_stiffness=45234.75508603357,
+    )
+    environment = ReducedEnvironment(
+        control_period=0.0007,
+        desired_force=Schedule.constant(1.0),
+        stiffness=Schedule.constant(1418.1245972109039),
+    )
+    return Scenario(
+        duration=3.0,
+        environment=environment,
+        sensor=SensorParams(delay=0.004590435093749157),
+        controllers=[seraji],
+    )
+
+
+def test_audit_case_is_refused_with_one_line() -> None:
+    scenario = _audit()
+    scenario.validate(check_stability=False)
+    assert scenario.refusals()[0].startswith(AUDIT_LINE)
+    with pytest.raises(ScenarioError) as raised:
+        scenario.validate()
+    message = str(raised.value)
+    assert message.startswith(AUDIT_LINE) and "\n" not in message
+    assert "48 of 52" in message
+
+
+def test_check_cli_refuses_the_audit_case_with_exit_2(tmp_path, capsys, monkeypatch) -> None:
+    from avic_drake.cli import main
+
+    path = tmp_path / "seraji_a30.yaml"
+    path.write_text(
+        "duration: 3.0\n"
+        "environment:\n"
+        "  control_period: 0.0007\n"
+        "  desired_force: {times: [0.0], values: [1.0]}\n"
+        "  stiffness: {times: [0.0], values: [1418.1245972109039]}\n"
+        "sensor: {delay: 0.004590435093749157}\n"
+        "controllers:\n"
+        "  - !SerajiIndirectAdaptive\n"
+        "    impedance: {mass: 9.473012988522337, damping: 44.4209438361865,"
+        " stiffness: 12144.66993370528}\n"
+        "    forgetting: 0.9130323225284109\n"
+        "    initial_stiffness: 45234.75508603357\n"
+    )
+    monkeypatch.setattr(sys, "argv", ["avic-drake", "check", str(path)])
+    with pytest.raises(SystemExit) as raised:
+        sys.exit(main())
+    assert raised.value.code == 2
+    out, err = capsys.readouterr()
+    assert "1/1 margins pass" in out and out.rstrip().endswith("REFUSED")
+    (line,) = err.strip().splitlines()
+    assert AUDIT_LINE in line
+
+
+def test_long_memory_variant_passes_without_a_note() -> None:
+    scenario = _audit(forgetting=0.995)  # 200 samples, 25 dead times
+    scenario.validate()
+    assert scenario.refusals() == [] and scenario.notes() == []
+
+
+def test_between_the_damping_floors_it_is_a_note() -> None:
+    scenario = _audit(damping=100.0)  # zeta = 0.139: 13 of 26 failed
+    scenario.validate()
+    (note,) = scenario.notes()
+    assert note.startswith("Seraji1997: estimator mode at k_e = 1418.12 N/m")
+    assert "zeta = 0.139 < 0.2" in note and "13 of 26" in note
+
+
+def test_the_refused_side_fails_in_drake_and_the_long_memory_side_settles() -> None:
+    """3 s Drake runs (about 0.3 s each): the refused memory loses contact in the last
+    20 %, summary.py's rule; forgetting 0.995 is stable and within 1 % of f_d there."""
+    refused = _audit()
+    run = summarize_run(simulate_controller(refused, refused.controllers[0]))
+    assert not run.stable and "contact lost" in run.instability
+    kept = _audit(forgetting=0.995)
+    run = summarize_run(simulate_controller(kept, kept.controllers[0]))
+    assert run.stable and run.steady_state_error < 0.01
+
+
+def test_tuned_matrix_seraji_is_neither_refused_nor_noted() -> None:
+    """forgetting 0.98 (50 samples) behind the matrix's worst dead time (10 ms lag, 11.5
+    samples) on b_d = 10 (zeta = 0.034): memory 4.3 dead times, above the factor 2."""
+    tuned = SerajiIndirectAdaptive(
+        impedance=SerajiImpedanceParams(mass=1.0, damping=10.0, stiffness=21147.0),
+        forgetting=0.98,
+    )
+    scenario = Scenario(
+        environment=ReducedEnvironment(stiffness=Schedule.constant(500.0)),
+        sensor=SensorParams(lag_time_constant=0.01),
+        controllers=[tuned],
+    )
+    assert scenario.refusals() == []
+    assert not [n for n in scenario.notes() if "estimator mode" in n]
+    shorter = dataclasses.replace(
+        scenario, controllers=[dataclasses.replace(tuned, forgetting=0.95)]
+    )
+    assert shorter.refusals()  # 20 samples < 2 x 11.5
