@@ -113,6 +113,12 @@ class SweepParameter:
                 raise SweepSpecError(f"{where}.range: log spacing needs low > 0, got {low}")
             if self.count < 1:
                 raise SweepSpecError(f"{where}.count must be >= 1, got {self.count}")
+        elif self.log or self.count != SweepParameter.count:
+            # count and log shape a range only: with values or choices they would be ignored.
+            key = "log" if self.log else "count"
+            raise SweepSpecError(
+                f"{where}.{key} applies to a range only, not to {given[0]} (it would be ignored)"
+            )
         if "{}" not in self.template:
             raise SweepSpecError(f"{where}.template must contain {{}}, got {self.template!r}")
 

@@ -285,6 +285,14 @@ def test_a_path_listed_twice_is_refused(tmp_path, capsys, no_runs):
     _refused(capsys, _sweep(tmp_path, text), "parameters[1].path", "'sensor.noise_std'", "twice")
 
 
+@pytest.mark.parametrize("key, extra", [("count", "count: -5"), ("log", "log: true")])
+def test_count_or_log_beside_values_is_refused(tmp_path, capsys, no_runs, key, extra):
+    """count and log shape a range; beside values they used to be silently ignored."""
+    text = SPEC.replace("    values: [0.0]\n", f"    values: [0.0]\n    {extra}\n")
+    assert extra in text
+    _refused(capsys, _sweep(tmp_path, text), f"parameters[0].{key}", "range only")
+
+
 # 11. and 12. The matrix runs the reduced plant; the report says when AVIC is absent.
 
 
