@@ -14,6 +14,7 @@ import copy
 import dataclasses
 import pathlib
 import typing
+from collections.abc import Callable
 
 from pydrake.common.yaml import yaml_load_typed
 
@@ -107,29 +108,30 @@ class Scenario:
         stiffness_range, stiffnesses = self.environment.stability_stiffnesses()
         return (None if stiffness_range is None else tuple(stiffness_range)), tuple(stiffnesses)
 
-    def _seraji_memory_lines(self) -> list[tuple[bool, str]]:
-        """``baseline_loops.seraji_memory_line`` of every Seraji controller, on the
-        stiffest k_e checked (where its impedance is least damped)."""
-        grid = stiffness_grid(*self._checked_stiffnesses())
-        lines = []
+    def _per_seraji(self, rule: Callable) -> list:
+        """``rule`` (a Seraji rule of ``control/baseline_loops.py``) for every Seraji
+        controller, on the stiffest k_e checked (where its impedance is least damped and its
+        servo fastest); the results that are not None."""
+        stiffness = max(stiffness_grid(*self._checked_stiffnesses()))
+        results = []
         for controller in self.controllers:
             if isinstance(controller, SerajiIndirectAdaptive):
-                line = seraji_memory_line(
+                result = rule(
                     controller,
                     self.environment.control_period,
                     delay=self.sensor.delay,
                     lag_time_constant=self.sensor.lag_time_constant,
-                    stiffness=max(grid),
+                    stiffness=stiffness,
                 )
-                if line is not None:
-                    lines.append(line)
-        return lines
+                if result is not None:
+                    results.append(result)
+        return results
 
     def refusals(self) -> list[str]:
         """What the sampled check refuses beyond the margins, one line each: Seraji's RLS
         memory against the loop dead time on a lightly damped impedance
         (``baseline_loops.seraji_memory_line``). ``validate`` raises the first."""
-        return [line for refused, line in self._seraji_memory_lines() if refused]
+        return [line for refused, line in self._per_seraji(seraji_memory_line) if refused]
 
     def notes(self) -> list[str]:
         """What loads but deserves a word, one line each; printed by ``check`` and, on
@@ -137,20 +139,9 @@ class Scenario:
         ripple in (``TrimmingCell.filter_notes``), and what the sampled check passes but
         does not cover (Seraji's first press: ``baseline_loops.seraji_servo_note``; its
         estimator memory: ``baseline_loops.seraji_memory_line``)."""
-        grid = stiffness_grid(*self._checked_stiffnesses())
         notes = self.environment.filter_notes(self.controllers)
-        for controller in self.controllers:
-            if isinstance(controller, SerajiIndirectAdaptive):
-                note = seraji_servo_note(
-                    controller,
-                    self.environment.control_period,
-                    delay=self.sensor.delay,
-                    lag_time_constant=self.sensor.lag_time_constant,
-                    stiffness=max(grid),
-                )
-                if note is not None:
-                    notes.append(note)
-        notes += [line for refused, line in self._seraji_memory_lines() if not refused]
+        notes += self._per_seraji(seraji_servo_note)
+        notes += [line for refused, line in self._per_seraji(seraji_memory_line) if not refused]
         return notes
 
     def _validate(self) -> None:
