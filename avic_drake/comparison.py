@@ -44,7 +44,7 @@ from avic_drake.control.config import (
 from avic_drake.errors import ConfigError
 from avic_drake.executor import Executor, SerialExecutor
 from avic_drake.scenario import Scenario, ScenarioError, apply_overrides, load_scenario
-from avic_drake.sweep import CostWeights, SweepResult, replace_path, sweep
+from avic_drake.sweep import CostWeights, SweepResult, candidate_config, replace_path, sweep
 from avic_drake.sweep_spec import SweepParameter, check_parameters
 from avic_drake.tasks import RunResult, RunTask, task_scenario
 from avic_drake.validation import check_seed
@@ -257,16 +257,12 @@ def _check_candidates(matrix: ComparisonMatrix, base: Scenario) -> None:
     """Every tuning candidate's config, built and validated as ``sweep`` builds it."""
     for i, grid in enumerate(matrix.tuning):
         config = next(c for c in base.controllers if c.name == grid.controller)
+        paths = [p.path for p in grid.parameters]
         for values in _candidates(grid):
-            candidate = config
-            shown = ", ".join(
-                f"{p.path}={v!r}" for p, v in zip(grid.parameters, values, strict=True)
-            )
             try:
-                for parameter, value in zip(grid.parameters, values, strict=True):
-                    candidate = replace_path(candidate, parameter.path, value)
-                candidate.validate()
+                candidate_config(config, paths, values)
             except ValueError as e:  # replace_path's, and the config's ControllerConfigError
+                shown = ", ".join(f"{p}={v!r}" for p, v in zip(paths, values, strict=True))
                 raise MatrixError(f"tuning[{i}] ({grid.controller}: {shown}): {e}") from None
 
 

@@ -39,6 +39,7 @@ __all__ = [
     "PARAMETERS",
     "CostWeights",
     "SweepResult",
+    "candidate_config",
     "coordinate_search",
     "replace_path",
     "run_cost",
@@ -231,10 +232,7 @@ def sweep(
             raise ValueError(f"sweep: {len(given)} {name} for {len(scenarios)} scenarios")
     tasks = []
     for index, values in enumerate(candidates):
-        config = base
-        for path, value in zip(paths, values, strict=True):
-            config = replace_path(config, path, value)
-        config.validate()
+        config = candidate_config(base, paths, values)
         for label, scenario, sets, seed in zip(labels, scenarios, overrides, seeds, strict=True):
             tasks.append(
                 RunTask(
@@ -263,6 +261,17 @@ def sweep(
     for path in paths:
         best_config = replace_path(best_config, path, best[path])
     return SweepResult(rows=rows, best=best, best_config=best_config, parameters=paths)
+
+
+def candidate_config(base: object, paths: Sequence[str], values: Sequence) -> object:
+    """``base`` with each of ``paths`` set to its value in ``values`` (:func:`replace_path`),
+    validated: replace_path's ValueError or the config's ControllerConfigError names what
+    does not fit (one sweep candidate; ``comparison`` checks its tuning grids with it)."""
+    config = base
+    for path, value in zip(paths, values, strict=True):
+        config = replace_path(config, path, value)
+    config.validate()
+    return config
 
 
 def coordinate_search(
