@@ -277,7 +277,8 @@ def compare_command(
     given = load_gains(gains) if gains is not None else None
     loaded, base = load_matrix(matrix, tune=given is None, include_training=include_training)
     if given is not None:
-        apply_gains(base, given)  # a name or path that does not fit, before anything runs
+        # A name or path that does not fit, before anything runs.
+        apply_gains(base, given, where=f"--gains {gains}")
     output = output or pathlib.Path("runs") / "compare"
     with _fan_out_into(output, COMPARISON_FOLDER, workers=workers, dask=dask, engine=engine) as (
         executor,

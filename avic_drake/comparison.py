@@ -168,6 +168,7 @@ class ComparisonMatrix:
                 raise MatrixError(f"tuning[{i}].parameters: at least one is needed")
             check_parameters(grid.parameters, f"tuning[{i}].parameters", error=MatrixError)
             for j, parameter in enumerate(grid.parameters):
+                check_gain_path(parameter.path, f"tuning[{i}].parameters[{j}].path")
                 if parameter.choices:
                     raise MatrixError(
                         f"tuning[{i}].parameters[{j}].choices: tuned gains must be numbers"
@@ -347,19 +348,40 @@ def tune_controllers(
     return gains, results
 
 
-def apply_gains(base: Scenario, gains: dict[str, dict[str, float]]) -> Scenario:
-    """``base`` with each controller's gains set (``{name: {path: value}}``)."""
+#: The target impedance every controller of a comparison shares (m_d, b_d): a scenario's
+#: ``set`` varies it (bd_10_plane_steps), a tuned gain may not (it would compare one
+#: controller on another impedance). Seraji's own target stiffness k_d is a gain.
+TARGET_IMPEDANCE_PATHS = ("impedance.mass", "impedance.damping")
+
+
+def check_gain_path(path: str, where: str) -> None:
+    """MatrixError if ``path`` (a gain or tuning-grid path) sets the shared target
+    impedance (TARGET_IMPEDANCE_PATHS)."""
+    bare = path.removeprefix("controllers[*].")
+    if bare in TARGET_IMPEDANCE_PATHS:
+        raise MatrixError(
+            f"{where}: {bare} is the target impedance every controller shares, not a "
+            "controller's gain; vary it in a scenario's `set` (as bd_10_plane_steps does)"
+        )
+
+
+def apply_gains(
+    base: Scenario, gains: dict[str, dict[str, float]], where: str = "gains"
+) -> Scenario:
+    """``base`` with each controller's gains set (``{name: {path: value}}``); errors name
+    ``where`` (``--gains FILE`` for a file the user gave)."""
     names = [c.name for c in base.controllers]
     for name in gains:
         if name not in names:
-            raise MatrixError(f"gains: {name!r} is not one of the matrix's controllers {names}")
+            raise MatrixError(f"{where}: {name!r} is not one of the matrix's controllers {names}")
     controllers = []
     for controller in base.controllers:
         for path, value in gains.get(controller.name, {}).items():
+            check_gain_path(path, f"{where}: {controller.name}.{path}")
             try:
                 controller = replace_path(controller, path, value)
             except ValueError as e:
-                raise MatrixError(f"gains.{controller.name}.{path}: {e}") from None
+                raise MatrixError(f"{where}: {controller.name}.{path}: {e}") from None
         controller.validate()
         controllers.append(controller)
     return dataclasses.replace(base, controllers=controllers)
@@ -382,7 +404,11 @@ def load_gains(path: str | pathlib.Path) -> dict[str, dict[str, float]]:
     if not isinstance(raw, dict) or not all(isinstance(v, dict) for v in raw.values()):
         raise MatrixError(f"{where}: expected gains: {{controller: {{path: value}}}}")
     for name, values in raw.items():
+        if not isinstance(name, str):
+            raise MatrixError(f"{where}: controller names are strings, got {name!r}")
         for key, value in values.items():
+            if not isinstance(key, str):
+                raise MatrixError(f"{where}: {name}: gain paths are strings, got {key!r}")
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise MatrixError(f"{where}: {name}.{key} must be a number, got {value!r}")
     return {name: {k: float(v) for k, v in values.items()} for name, values in raw.items()}

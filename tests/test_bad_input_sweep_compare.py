@@ -196,6 +196,12 @@ def test_compare_weights_are_checked_as_sweep_checks_them(tmp_path, capsys, no_r
     _refused(capsys, _compare(tmp_path, text), "weights: CostWeights.overshoot must be finite")
 
 
+@pytest.mark.parametrize("path", ["impedance.damping", "impedance.mass"])
+def test_compare_tuning_grid_may_not_tune_the_shared_impedance(tmp_path, capsys, no_runs, path):
+    text = MATRIX.replace("{path: sigma,", "{path: " + path + ",")
+    _refused(capsys, _compare(tmp_path, text), "tuning[0].parameters[0].path", path, "shares")
+
+
 def test_compare_tuning_path_that_names_no_field(tmp_path, capsys, no_runs):
     text = MATRIX.replace("{path: sigma,", "{path: sigmaa,")
     _refused(capsys, _compare(tmp_path, text), "tuning[0]", "no field 'sigmaa'")
@@ -207,7 +213,13 @@ def test_compare_tuning_path_that_names_no_field(tmp_path, capsys, no_runs):
 @pytest.mark.parametrize(
     "content, needles",
     [
-        ("gains: {Duan2018: {impedance: 3}}\n", ("gains.Duan2018.impedance", "not a number")),
+        ("gains: {Duan2018: {impedance: 3}}\n", ("--gains", "Duan2018.impedance", "not a number")),
+        ("gains: {3: {sigma: 0.001}}\n", ("--gains", "controller names are strings, got 3")),
+        ("gains: {Nobody: {sigma: 0.001}}\n", ("--gains", "'Nobody' is not one of")),
+        (
+            "gains: {Duan2018: {impedance.damping: 1.0e300}}\n",
+            ("--gains", "Duan2018.impedance.damping", "target impedance every controller shares"),
+        ),
         (b"\xff\xfe\x00bad", ("--gains", "not UTF-8 text")),
         (
             "gains:\n  Duan2018:\n    sigma: 0.001\n    sigma: 0.5\n",
