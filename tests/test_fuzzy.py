@@ -429,3 +429,23 @@ def test_explicit_rules_and_custom_file(tmp_path) -> None:
         assert a(e, ec) == b(e, ec)
     with pytest.raises(ValueError):
         a.rules[0, 0] = 1  # read-only
+
+
+def test_rule_file_edited_between_loads_is_seen(tmp_path) -> None:
+    """The parse is cached per file text, so an edit (same size, same second) is read."""
+    doc = _default_doc()
+    path = _write(tmp_path, doc)
+    first = load_rule_table(path)
+    first[0, 0] = 99  # the caller's copy: the next load is not affected
+    np.testing.assert_array_equal(load_rule_table(path), load_rule_table())
+    row = doc["rules"][0]
+    row[0], row[-1] = row[-1], row[0]  # NB and ZO: two labels of the same length
+    assert row[0] != row[-1]
+    _write(tmp_path, doc)
+    edited, default = load_rule_table(path), load_rule_table()
+    assert edited[0, 0] == default[0, -1] != default[0, 0] == edited[0, -1]
+    doc["rules"][0][0] = "XX"
+    _write(tmp_path, doc)
+    for _ in range(2):  # an error every time, never a cached table
+        with pytest.raises(FuzzyConfigError, match="unknown label 'XX'"):
+            load_rule_table(path)

@@ -36,6 +36,7 @@ LeafSystem call) and for (N,) arrays (the batch engine, with a flat rule table p
 """
 
 import dataclasses
+import functools
 import math
 import os
 import pathlib
@@ -45,7 +46,7 @@ import numpy as np
 from avic_drake.bounds import MAX_CENTROID_RESOLUTION
 from avic_drake.control._array import Real
 from avic_drake.errors import ConfigError
-from avic_drake.yaml_strict import check_keys, load_file
+from avic_drake.yaml_strict import check_keys, parse, read_text
 
 __all__ = [
     "DEFUZZIFICATION_METHODS",
@@ -168,9 +169,20 @@ def load_rule_table(path: str | os.PathLike | None = None) -> np.ndarray:
     the packaged default. Raises :class:`FuzzyConfigError` naming the file and problem.
     """
     p = default_rule_file() if path is None or str(path) == "" else pathlib.Path(path)
-    where = f"fuzzy rule file {str(p)!r}"
+    # Read every time (a file edited between two loads is seen), parsed once per text: a
+    # sweep validates every variant, each building the fuzzy controller, and the parse
+    # cost ~13 ms a time (1204 loads: 15.7 s of a 33 s sweep of 400 variants).
+    text = read_text(p, error=FuzzyConfigError)
+    return _parse_rule_table(str(p), text).copy()
+
+
+@functools.lru_cache(maxsize=64)
+def _parse_rule_table(path: str, text: str) -> np.ndarray:
+    """The (7, 7) table of rule file ``path`` whose content is ``text`` (read-only; errors
+    are raised every time, not cached)."""
+    where = f"fuzzy rule file {path!r}"
     # Strict: UTF-8 text, no duplicate keys, no unknown keys (yaml_strict).
-    _, doc = load_file(p, error=FuzzyConfigError)
+    doc = parse(text, path, error=FuzzyConfigError)
     check_keys(doc, RULE_FILE_KEYS, where, required=RULE_FILE_KEYS, error=FuzzyConfigError)
     _check_labels(doc, "error_labels", where)
     _check_labels(doc, "rate_labels", where)
@@ -197,6 +209,7 @@ def load_rule_table(path: str | os.PathLike | None = None) -> np.ndarray:
                     f"(ec_f {LABELS[c]}); expected one of {', '.join(LABELS)}"
                 )
             table[r, c] = _LABEL_INDEX[entry]
+    table.flags.writeable = False
     return table
 
 
