@@ -27,8 +27,9 @@ costs behind them (this 2-core machine):
   result row in memory, and its configuration is validated before anything runs, about
   4 ms a variant of IC and AVIC, 8.5 ms until the fuzzy rule file was parsed once per text)
   and ``MAX_TOTAL_STEPS`` control steps (2e8: 100 runs at the per-run bound, about 7 h on
-  the reduced plant's diagram at SECONDS_PER_STEP, minutes batched). The run count is checked from the spec's sizes before any variant is built (``count: 1e9`` never
-  becomes an array), the steps once every variant's duration and period are known.
+  the reduced plant's diagram at SECONDS_PER_STEP, minutes batched). The run count is
+  checked from the spec's sizes before any variant is built (``count: 1e9`` never becomes an
+  array), the steps once every variant's duration and period are known.
 """
 
 import dataclasses
