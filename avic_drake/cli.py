@@ -193,6 +193,13 @@ def _add_sweep_parsers(commands) -> None:
         help="tuned_gains.yaml of an earlier compare: skip tuning and use these gains",
     )
     compare.add_argument(
+        "--seed",
+        type=int,
+        default=None,
+        help="noise seed of the first scenario, in place of the matrix's `seed` (scenario i "
+        "gets SEED + i): the same comparison on other noise draws",
+    )
+    compare.add_argument(
         "--include-training",
         action="store_true",
         help="also run (and report) the training half",
@@ -264,6 +271,7 @@ def compare_command(
     gains: pathlib.Path | None = None,
     include_training: bool = False,
     engine: str = "batch",
+    seed: int | None = None,
 ) -> pathlib.Path:
     """Tunes the baselines on the training half, runs the test half, writes DIR/comparison.*
 
@@ -275,7 +283,9 @@ def compare_command(
     from avic_drake.comparison_report import COMPARISON_FOLDER, format_markdown, write_comparison
 
     given = load_gains(gains) if gains is not None else None
-    loaded, base = load_matrix(matrix, tune=given is None, include_training=include_training)
+    loaded, base = load_matrix(
+        matrix, tune=given is None, include_training=include_training, seed=seed
+    )
     if given is not None:
         # A name or path that does not fit, before anything runs.
         apply_gains(base, given, where=f"--gains {gains}")
@@ -396,6 +406,7 @@ def main(argv: list[str] | None = None) -> int:
                 gains=args.gains,
                 include_training=args.include_training,
                 engine=args.engine,
+                seed=args.seed,
             )
         elif args.command == "list":
             scenarios = builtin_scenarios()

@@ -194,14 +194,18 @@ def builtin_matrices() -> dict[str, pathlib.Path]:
 
 
 def load_matrix(
-    name_or_path: str | None = None, *, tune: bool = True, include_training: bool = False
+    name_or_path: str | None = None,
+    *,
+    tune: bool = True,
+    include_training: bool = False,
+    seed: int | None = None,
 ) -> tuple[ComparisonMatrix, Scenario]:
     """Loads a matrix (a built-in name, default ``default``, or a file) and its base scenario
     (with the matrix's controllers and duration); MatrixError naming the key if it does not
-    fit. Every (scenario, controller) task, and with ``tune`` every tuning candidate, is
-    built and validated, and the comparison's cost bounded (:func:`check_comparison_cost`,
-    with ``tune`` and ``include_training`` as ``run_comparison`` will run it), before
-    anything runs.
+    fit. ``seed`` (``compare --seed``) replaces the matrix's noise seed. Every (scenario,
+    controller) task, and with ``tune`` every tuning candidate, is built and validated, and
+    the comparison's cost bounded (:func:`check_comparison_cost`, with ``tune`` and
+    ``include_training`` as ``run_comparison`` will run it), before anything runs.
     """
     name_or_path = name_or_path or "default"
     builtins = builtin_matrices()
@@ -212,6 +216,14 @@ def load_matrix(
         known = ", ".join(builtins)
         raise MatrixError(f"{name_or_path}: no such matrix file or built-in ({known})")
     matrix = load_typed_file(ComparisonMatrix, path, error=MatrixError)
+    if seed is not None:
+        check_seed(seed, "--seed", error=MatrixError)
+        check_seed(
+            seed + len(matrix.scenarios) - 1,
+            f"--seed + {len(matrix.scenarios) - 1} (the noise seed of the last scenario)",
+            error=MatrixError,
+        )
+        matrix = dataclasses.replace(matrix, seed=seed)
     try:
         matrix.validate()
         base_name = matrix.base

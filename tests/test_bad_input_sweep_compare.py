@@ -187,6 +187,14 @@ def test_compare_seeds_are_uint32(tmp_path, capsys, no_runs, seed, needles):
     _refused(capsys, _compare(tmp_path, MATRIX + f"seed: {seed}\n"), *needles)
 
 
+@pytest.mark.parametrize(
+    "seed, needles",
+    [("-5", ("--seed must be an integer", "got -5")), ("4294967295", ("--seed + 1", "4294967296"))],
+)
+def test_compare_seed_option_is_a_uint32_seed_too(tmp_path, capsys, no_runs, seed, needles):
+    _refused(capsys, _compare(tmp_path, MATRIX, "--seed", seed), *needles)
+
+
 # 5. and 6. Weights and tuning paths of a matrix.
 
 

@@ -41,10 +41,12 @@ class RecordingExecutor(SerialExecutor):
 
     def __init__(self):
         self.calls: list[list[str]] = []
+        self.tasks: list = []
 
     def map(self, tasks, *args, **kwargs):
         tasks = list(tasks)
         self.calls.append([t.label for t in tasks])
+        self.tasks += tasks
         return super().map(tasks, *args, **kwargs)
 
 
@@ -67,6 +69,16 @@ def test_the_tuner_sees_only_the_training_half_and_keeps_stable_gains(tiny):
     assert [r["stable"] for r in rows] == [True, False] and rows[1]["cost"] == float("inf")
     assert result.gains == {"Duan2018": {"sigma": 1.0e-4}}
     assert {r["scenario"] for r in result.rows} == {"test_ke_2000"}
+
+
+def test_seed_option_replaces_the_matrix_seed(tiny):
+    """``compare --seed N``: scenario i runs on noise seed N + i, as a matrix with seed N."""
+    matrix, base = load_matrix(str(tiny), seed=1234)
+    assert matrix.seed == 1234
+    executor = RecordingExecutor()
+    run_comparison(matrix, base, executor=executor, gains={"Duan2018": {"sigma": 1e-4}})
+    assert {t.seed for t in executor.tasks} == {1234 + i for i in matrix.test_indices()}
+    assert load_matrix(str(tiny))[0].seed != 1234
 
 
 def test_odd_training_swaps_the_halves(tiny):
