@@ -105,13 +105,14 @@ def check(
     failing = [m for m in margins if not m.passes(MIN_DECAY_RATE)]
     refused = failing or loaded.refusals()
     loops = len({(m.controller, m.mode) for m in margins})
+    for note in loaded.notes():
+        print(f"note: {note}")
+    # The verdict is the last line.
     print(
         f"{name}: {len(margins) - len(failing)}/{len(margins)} margins pass "
         f"({loops} controller modes, {len({m.stiffness for m in margins})} stiffnesses); "
         + ("stable" if not refused else "REFUSED")
     )
-    for note in loaded.notes():
-        print(f"note: {note}")
     loaded.validate()
 
 

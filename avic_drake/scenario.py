@@ -16,6 +16,7 @@ import pathlib
 import typing
 from collections.abc import Callable
 
+import numpy as np
 from pydrake.common.yaml import yaml_load_typed
 
 from avic_drake.bounds import check_delay_samples, check_run_cost
@@ -32,6 +33,7 @@ from avic_drake.control.sampled_stability import (
     StabilityMargin,
     analyze_controller,
     check_margins,
+    settling_notes,
     stiffness_grid,
 )
 from avic_drake.control.seraji import SerajiIndirectAdaptive
@@ -142,6 +144,28 @@ class Scenario:
         notes = self.environment.filter_notes(self.controllers)
         notes += self._per_seraji(seraji_servo_note)
         notes += [line for refused, line in self._per_seraji(seraji_memory_line) if not refused]
+        notes += self._settling_notes()
+        return notes
+
+    def _settling_notes(self) -> list[str]:
+        """``sampled_stability.settling_notes`` of every controller over the shortest
+        segment of constant f_d and k_e (reduced plant; the cell's holds are the
+        supervisor's)."""
+        if self.environment.has_geometry:
+            return []
+        starts = self.environment.segment_times(self.duration)
+        segment = min(np.diff([*starts, self.duration]), default=self.duration)
+        stiffness_range, stiffnesses = self._checked_stiffnesses()
+        notes = []
+        for controller in self.controllers:
+            notes += settling_notes(
+                controller,
+                period=self.environment.control_period,
+                sensor=self.sensor,
+                stiffness_range=stiffness_range,
+                stiffnesses=stiffnesses,
+                segment=float(segment),
+            )
         return notes
 
     def _validate(self) -> None:

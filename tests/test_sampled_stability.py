@@ -7,8 +7,13 @@ import pytest
 from pydrake.systems.analysis import Simulator
 
 from avic_drake.control.config import AdaptiveVariableImpedance, ConstantImpedance
-from avic_drake.control.controller_loops import fuzzy_damping_interval, register_loops
+from avic_drake.control.controller_loops import (
+    controller_loops,
+    fuzzy_damping_interval,
+    register_loops,
+)
 from avic_drake.control.impedance import ImpedanceParams, impedance_step
+from avic_drake.control.jung import JungAdaptiveReference
 from avic_drake.control.pi import PiParams
 from avic_drake.control.sampled_loop import (
     DiscreteController,
@@ -28,6 +33,7 @@ from avic_drake.control.sampled_stability import (
     analyze_loop,
     check_controller,
     format_margins,
+    step_remaining,
     stiffness_grid,
 )
 from avic_drake.control.stability import check_pi_stability, pi_routh_conditions
@@ -593,8 +599,24 @@ def test_ringing_loops_are_refused_with_one_line() -> None:
         check_controller(jung, stiffnesses=[500.0])
     late = _late_force(jung, 500.0, SensorParams())
     assert np.ptp(late) > 0.1, "4 s after the step Jung's force still rings"
-    # The same law with a gain that settles passes.
-    check_controller(JungAdaptiveReference(impedance=PAPER, eta=0.01), stiffnesses=[500.0])
+    # ζ above 0.1 but a 1.8 s period decaying at 0.63 1/s (b_d = 400 on 500 N/m): it rings
+    # through the run too (ptp 0.83 N in the last second of 4 s), and is refused since the
+    # floor also counts a visible period (RINGING_PERIOD; until then it passed).
+    slow = JungAdaptiveReference(impedance=PAPER, eta=0.01)
+    with pytest.raises(SampledStabilityError, match=r"rings .* zeta = 0\.177, period 1\.8 s"):
+        check_controller(slow, stiffnesses=[500.0])
+    assert np.ptp(_late_force(slow, 500.0, SensorParams())) > 0.5
+    # The audit's two gap points on paper_6_1 (ζ = 0.102, periods 1.1 s and 1.0 s).
+    for gap in (
+        DuanAdaptiveImpedance(impedance=PAPER, sigma=0.025),
+        JungAdaptiveReference(impedance=PAPER, eta=0.03),
+    ):
+        with pytest.raises(SampledStabilityError, match=r"zeta = 0\.102, period 1\.[01]\d* s"):
+            check_controller(gap, stiffnesses=[500.0])
+    # The same law on a lighter impedance (pair at 2.6 1/s, ζ = 0.36) settles and passes.
+    light = JungAdaptiveReference(impedance=ImpedanceParams(mass=1.0, damping=100.0), eta=0.01)
+    check_controller(light, stiffnesses=[500.0])
+    assert np.abs(_late_force(light, 500.0, SensorParams()) - 5.0).max() < 0.01
 
 
 def test_ringing_floor_agrees_with_drake_runs_of_the_baselines() -> None:
@@ -602,7 +624,7 @@ def test_ringing_floor_agrees_with_drake_runs_of_the_baselines() -> None:
     from zero force to f_d = 5 N): no point the check passes still rings in its last second
     (>= 4 mean crossings and a peak-to-peak above 10 % of f_d), and every point it refuses
     as ringing is still outside the ±2 % band there. The sample holds passes that are
-    lightly damped but fast (ζ < 0.1, decay >= 1 1/s): the floor needs both conditions."""
+    lightly damped but fast (ζ < 0.1, decay >= 1 1/s): the floor needs a slow decay too."""
     from avic_drake.control.duan import DuanAdaptiveImpedance
     from avic_drake.control.jung import JungAdaptiveReference
 
@@ -635,3 +657,67 @@ def test_ringing_floor_agrees_with_drake_runs_of_the_baselines() -> None:
             counts["ringing"] += 1
             assert np.abs(late - 5.0).max() > 0.1, f"{where}: refused as ringing but settled"
     assert counts["pass"] >= 15 and counts["ringing"] >= 4 and counts["light pass"] >= 3, counts
+
+
+def _tail_deviation(config, stiffness: float, sensor: SensorParams, duration: float) -> float:
+    """max |f - f_d| / f_d over the last 20 % of a Drake run from zero force, f_d = 5 N."""
+    from avic_drake.scenario import Scenario
+    from avic_drake.simulation import simulate_controller
+
+    environment = ReducedEnvironment(
+        stiffness=Schedule(times=[0.0], values=[stiffness]),
+        desired_force=Schedule(times=[0.0], values=[5.0]),
+    )
+    scenario = Scenario(duration=duration, environment=environment, sensor=sensor)
+    run = simulate_controller(scenario, config)
+    time, force = run.columns["time"], run.columns["contact_force"]
+    return float(np.abs(force[time >= 0.8 * duration] - 5.0).max() / 5.0)
+
+
+@pytest.mark.parametrize(
+    "config, stiffness, sensor",
+    [
+        (ConstantImpedance(impedance=ImpedanceParams(mass=1.0, damping=3000.0)), 200.0, None),
+        (
+            ConstantImpedance(impedance=PAPER),
+            500.0,
+            SensorParams(delay=0.002, lag_time_constant=5e-3),
+        ),
+        (JungAdaptiveReference(impedance=PAPER, eta=0.003), 500.0, None),
+    ],
+)
+def test_step_remaining_is_the_drake_runs_unsettled_tail(config, stiffness, sensor) -> None:
+    """The settling note's figure against an independent reference: the Drake diagram's
+    own true force over the last 20 % of a 3 s run from rest (f_d = 5 N)."""
+    (loop,) = controller_loops(config, 1e-3)
+    predicted = step_remaining(
+        loop.controller, stiffness=stiffness, period=1e-3, sensor=sensor, steps=3000
+    )
+    measured = _tail_deviation(config, stiffness, sensor or SensorParams(), 3.0)
+    assert predicted == pytest.approx(measured, rel=0.02, abs=1e-3)
+
+
+def test_a_slow_loop_loads_with_a_settling_note_and_a_fast_one_without() -> None:
+    """Stable but slow (IC, b_d = 3000 on 200 N/m: 85 % of the step left after 3 s) is not
+    refused (the check is about stability) but named in a note; IC at b_d = 100 on 2000 N/m
+    (decay 20 1/s), and AVIC's modes, get none."""
+    from avic_drake.scenario import Scenario
+
+    def scenario(damping, stiffness):
+        environment = ReducedEnvironment(
+            stiffness=Schedule(times=[0.0], values=[stiffness]),
+            desired_force=Schedule(times=[0.0], values=[5.0]),
+        )
+        impedance = ImpedanceParams(mass=1.0, damping=damping)
+        controllers = [
+            ConstantImpedance(name="IC", impedance=impedance),
+            AdaptiveVariableImpedance(name="AVIC", impedance=impedance),
+        ]
+        return Scenario(duration=3.0, environment=environment, controllers=controllers)
+
+    slow = scenario(3000.0, 200.0)
+    slow.validate()
+    (note,) = slow.notes()
+    assert note.startswith("IC: IC mode is stable but slow: a step of f_d is still 85.2 %")
+    assert "3 s segment on k_e = 200 N/m" in note
+    assert scenario(100.0, 2000.0).notes() == []

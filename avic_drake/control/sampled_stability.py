@@ -74,15 +74,19 @@ The floor cannot be higher. The paper's own PI design has a slowest real pole ne
 pass. The floor is a period-independent decay rate, so one number serves every control
 period.
 
-Ringing floor (:data:`RINGING_DAMPING_RATIO`, :data:`RINGING_DECAY_RATE`). A stable loop
+Ringing floor (:data:`RINGING_DAMPING_RATIO`, :data:`RINGING_DECAY_RATE`,
+:data:`RINGING_PERIOD`). A stable loop
 can still look like a limit cycle: Duan 2018 with σ = 0.062 (b_d = 203, k_e = 3580 N/m,
 0.5 ms, lagged sensor) has a pole pair with ζ = 0.003 that decays at 0.15 1/s, and its
 force rings ±1.6 N at 7.6 Hz after 8 s. So the check also refuses an oscillatory pole
-(complex, or real and negative: it alternates every sample) with ζ < 0.1 **and** decay
-< 1 1/s: fewer than 1.6 cycles per e-fold and more than 3 s to 5 %, the length of the
-paper's runs. Either condition alone refuses a loop that settles: the built-in matrix has
+(complex, or real and negative: it alternates every sample) that decays slower than 1 1/s
+(more than 3 s to 5 %, the length of the paper's runs) **and** either has ζ < 0.1 (more
+than 1.6 cycles per e-fold) or a period 2π / |Im s| of at most 3 s (``RINGING_PERIOD``: a
+full cycle before it is down to 5 %; without it ζ = 0.102 passed Duan at σ = 0.025 on
+paper_6_1, period 1.1 s at 0.57 1/s, whose force still swings 1.8 N peak to peak after
+4 s). Either condition alone refuses a loop that settles: the built-in matrix has
 Seraji's impedance at b_d = 10 (ζ = 0.03, decaying at 4.7 1/s, gone in a second) and
-Duan's and Jung's integral modes on 50 N/m (0.06 1/s, ζ = 0.68, no ringing). The floor
+Duan's and Jung's integral modes on 50 N/m (0.06 1/s, ζ = 0.68, a period of minutes). The floor
 applies to the loops that run as checked (IC, PI, the baselines, the scheduled AVIC's
 loops), not to the fuzzy mode's frozen-damping members, which bound a damping that the
 rule table moves on (the trimming cell's flexible panel has a b_min member at ζ = 0.008),
@@ -117,8 +121,10 @@ from collections.abc import Iterable, Sequence
 
 import numpy as np
 
-from avic_drake.control.config import AdaptiveVariableImpedance
+from avic_drake.control.config import AdaptiveVariableImpedance, ConstantImpedance
 from avic_drake.control.controller_loops import controller_loops, scheduled_avic_loops
+from avic_drake.control.duan import DuanAdaptiveImpedance
+from avic_drake.control.jung import JungAdaptiveReference
 from avic_drake.control.sampled_loop import (
     DiscreteController,
     ModeLoop,
@@ -133,6 +139,8 @@ __all__ = [
     "MIN_DECAY_RATE",
     "RINGING_DAMPING_RATIO",
     "RINGING_DECAY_RATE",
+    "RINGING_PERIOD",
+    "SETTLING_BAND",
     "SampledStabilityError",
     "StabilityMargin",
     "analyze_controller",
@@ -140,6 +148,8 @@ __all__ = [
     "check_controller",
     "check_margins",
     "format_margins",
+    "settling_notes",
+    "step_remaining",
     "stiffness_grid",
 ]
 
@@ -151,6 +161,9 @@ MIN_DECAY_RATE = 0.05
 RINGING_DAMPING_RATIO = 0.1
 #: [1/s]: see RINGING_DAMPING_RATIO.
 RINGING_DECAY_RATE = 1.0
+#: ... or an oscillatory pole of period at most this [s] below RINGING_DECAY_RATE, at any ζ:
+#: a full cycle within the 3 s it takes to decay to 5 % (module docstring, "Ringing floor").
+RINGING_PERIOD = 3.0
 #: Environment stiffness range [N/m] used when nothing is declared ("unknown stiffness").
 DEFAULT_STIFFNESS_RANGE = (50.0, 1e5)
 #: Log-spaced stiffness points over a range (the scenario's exact values are added).
@@ -182,8 +195,8 @@ class StabilityMargin:
     # A transient case (the scheduled AVIC's start at k̂_e = k_max): it must be stable, the
     # decay floor does not apply (the estimator leaves it within tens of samples).
     transient: bool = False
-    # The least-decaying ringing pole z (ζ < RINGING_DAMPING_RATIO and decay <
-    # RINGING_DECAY_RATE) of a loop that runs as checked; None if there is none.
+    # The least-decaying ringing pole z (:func:`ringing_pole`) of a loop that runs as
+    # checked; None if there is none.
     ringing_pole: complex | None = None
 
     @property
@@ -238,15 +251,18 @@ def pole_decay_and_damping(pole: complex, period: float) -> tuple[float, float]:
 
 def ringing_pole(poles: Iterable[complex], period: float) -> complex | None:
     """The least-decaying stable pole that rings: oscillatory (Im z != 0, or z < 0: it
-    alternates every sample), ζ < RINGING_DAMPING_RATIO and 0 < decay <
-    RINGING_DECAY_RATE; else None (a growing pole is the instability, not ringing)."""
+    alternates every sample), 0 < decay < RINGING_DECAY_RATE, and ζ < RINGING_DAMPING_RATIO
+    or an oscillation period 2π / |Im s| of at most RINGING_PERIOD; else None (a growing
+    pole is the instability, not ringing)."""
     worst = None
     for z in poles:
         z = complex(z)
         if abs(z) == 0 or (abs(z.imag) <= 1e-12 * abs(z) and z.real > 0):
             continue
         decay, zeta = pole_decay_and_damping(z, period)
-        rings = zeta < RINGING_DAMPING_RATIO and 0.0 < decay < RINGING_DECAY_RATE
+        frequency = abs(complex(np.log(z)).imag) / period  # |Im s| [rad/s]
+        visible = frequency * RINGING_PERIOD >= 2.0 * math.pi
+        rings = (zeta < RINGING_DAMPING_RATIO or visible) and 0.0 < decay < RINGING_DECAY_RATE
         if rings and (worst is None or decay < worst[0]):
             worst = (decay, z if z.imag >= 0 else z.conjugate())
     return None if worst is None else worst[1]
@@ -381,6 +397,98 @@ def analyze_controller(
     )
 
 
+#: summary.py's settling band: a segment is "not settled" while its force is more than this
+#: fraction of f_d away in its last 20 %.
+SETTLING_BAND = 0.02
+#: Points of the last 20 % of a segment at which :func:`step_remaining` looks.
+_TAIL_POINTS = 50
+
+
+def step_remaining(
+    controller: DiscreteController,
+    *,
+    stiffness: float,
+    period: float,
+    sensor: SensorParams | None = None,
+    steps: int,
+) -> float:
+    """How far the loop's true force still is from its final value over the last 20 % of
+    ``steps`` samples after a step of f_d from rest, as a fraction of that final value: the
+    linear loop of :func:`closed_loop_matrix` driven by e_f = y - f_d (z(k+1) = A z + b f_d,
+    f = c z), so max |g A^n b| / |g b| with g = c (I - A)⁻¹, n in the last 20 %. It sees
+    each mode's residue, not only the slowest pole. A stable loop with D = 0 (nan
+    otherwise)."""
+    if controller.D != 0 or steps < 1:
+        return math.nan
+    a = closed_loop_matrix(controller, stiffness=stiffness, period=period, sensor=sensor)
+    size, nc = a.shape[0], controller.A.shape[0]
+    b = np.zeros(size)
+    b[:nc] = -controller.B
+    c = np.zeros(size)
+    c[:nc] = stiffness * controller.C
+    try:
+        g = np.linalg.solve((np.eye(size) - a).T, c)
+    except np.linalg.LinAlgError:
+        return math.nan
+    final = float(g @ b)
+    if not (math.isfinite(final) and final != 0.0):
+        return math.nan
+    start = max(1, int(round(0.8 * steps)))
+    stride = max(1, (steps - start) // _TAIL_POINTS)
+    v = np.linalg.matrix_power(a, start) @ b
+    hop = np.linalg.matrix_power(a, stride)
+    worst = 0.0
+    for _ in range(start, steps + 1, stride):
+        worst = max(worst, abs(float(g @ v)))
+        v = hop @ v
+    return worst / abs(final)
+
+
+def settling_notes(
+    config,
+    *,
+    period: float,
+    sensor: SensorParams | None = None,
+    stiffness_range: tuple[float, float] | None = None,
+    stiffnesses: Iterable[float] = (),
+    segment: float,
+) -> list[str]:
+    """One line per mode of a loop that runs from the first sample (IC, Duan, Jung: one
+    linear mode, no fuzzy family, no transient) whose step response is still outside
+    SETTLING_BAND at the end of a ``segment`` [s] (:func:`step_remaining`), on the k_e of
+    the grid where it is furthest: the check passes it (it is stable), but the run will not
+    settle. AVIC's modes start elsewhere than from rest (the fuzzy press, then PI near
+    f_d) and Seraji's frozen-estimate loop is not its first press, so they get none."""
+    if not isinstance(config, ConstantImpedance | DuanAdaptiveImpedance | JungAdaptiveReference):
+        return []
+    loops = [loop for loop in controller_loops(config, period) if loop.damping is None]
+    if len(loops) != 1 or loops[0].transient:
+        return []
+    (loop,) = loops
+    steps = int(round(segment / period))
+    worst = None
+    for k in stiffness_grid(stiffness_range, stiffnesses):
+        remaining = step_remaining(
+            loop.controller, stiffness=k, period=period, sensor=sensor, steps=steps
+        )
+        if math.isfinite(remaining) and (worst is None or remaining > worst[0]):
+            worst = (remaining, k)
+    if worst is None or worst[0] <= SETTLING_BAND:
+        return []
+    return [
+        f"{config.name}: {loop.mode} mode is stable but slow: a step of f_d is still "
+        f"{100 * worst[0]:.3g} % from its final force in the last 20 % of a {segment:g} s "
+        f"segment on k_e = {worst[1]:.4g} N/m (the sampled loop's step response), outside "
+        f"the +-{100 * SETTLING_BAND:g} % settling band"
+    ]
+
+
+def _period_text(z: complex, period: float) -> str:
+    """2π / |Im s| of s = ln z / T, as text [s]."""
+    frequency = abs(complex(np.log(complex(z))).imag) / period
+    return f"{2.0 * math.pi / frequency:.3g} s" if frequency > 0 else "inf"
+
+
 def _failure_line(failing: list[StabilityMargin], min_decay_rate: float) -> str:
     # Unstable before slow before ringing; within each, the slowest.
     worst = min(
@@ -399,8 +507,9 @@ def _failure_line(failing: list[StabilityMargin], min_decay_rate: float) -> str:
         return (
             f"{worst.controller}: {worst.mode} mode rings at {where}, T = {worst.period:g} s"
             f"{damping}: sampled pole z = {z.real:.6g}{z.imag:+.6g}j, zeta = {zeta:.3g}, "
-            f"decay {decay:.4g} 1/s (floor: zeta >= {RINGING_DAMPING_RATIO:g} or decay >= "
-            f"{RINGING_DECAY_RATE:g} 1/s)"
+            f"period {_period_text(z, worst.period)}, decay {decay:.4g} 1/s (floor: decay >= "
+            f"{RINGING_DECAY_RATE:g} 1/s, or zeta >= {RINGING_DAMPING_RATIO:g} and a period "
+            f"above {RINGING_PERIOD:g} s)"
         )
     what = (
         "unstable" if not worst.stable else f"decays slower than the floor {min_decay_rate:g} 1/s"
@@ -510,7 +619,7 @@ def format_margins(
     lines.insert(1, "  ".join("-" * w for w in widths))
     lines.append(
         f"floor: stable and decay >= {min_decay_rate:g} 1/s (|z| <= exp(-floor T)); no "
-        f"oscillatory pole with zeta < {RINGING_DAMPING_RATIO:g} and decay < "
-        f"{RINGING_DECAY_RATE:g} 1/s (RINGING)"
+        f"oscillatory pole decaying slower than {RINGING_DECAY_RATE:g} 1/s with zeta < "
+        f"{RINGING_DAMPING_RATIO:g} or a period of at most {RINGING_PERIOD:g} s (RINGING)"
     )
     return "\n".join(lines)
