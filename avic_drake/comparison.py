@@ -153,6 +153,13 @@ class ComparisonMatrix:
             error=MatrixError,
         )
         names = [s.name for s in self.scenarios]
+        for i, scenario in enumerate(self.scenarios):
+            for j, assignment in enumerate(scenario.set):
+                if assignment.partition("=")[0].strip() == "random_seed":
+                    raise MatrixError(
+                        f"scenarios[{i}].set[{j}]: random_seed is set for every run by the "
+                        "matrix's seed (scenario i runs on seed + i), which would overwrite it"
+                    )
         for i, name in enumerate(names):
             if not name:
                 raise MatrixError(f"scenarios[{i}].name: a name is needed")

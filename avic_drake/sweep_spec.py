@@ -227,7 +227,26 @@ class SweepSpec:
         if not self.parameters:
             raise SweepSpecError("parameters: at least one varied field is needed")
         check_parameters(self.parameters, "parameters", error=SweepSpecError)
+        self._check_owned_fields()
         self.cost_weights()
+
+    def _check_owned_fields(self) -> None:
+        """The spec's own ``seed`` / ``repeats`` set every run's ``random_seed``, and its
+        ``duration`` (when > 0) every run's ``duration``, after the assignments: a parameter
+        or ``set`` entry on those paths would be overwritten, and its rows mislabelled."""
+        owned = {"random_seed": "seed and repeats"}
+        if self.duration > 0:
+            owned["duration"] = f"duration ({self.duration:g} s)"
+        entries = [(f"parameters[{i}].path", p.path) for i, p in enumerate(self.parameters)]
+        entries += [(f"set[{i}]", a.partition("=")[0]) for i, a in enumerate(self.set)]
+        for where, path in entries:
+            field = path.strip()
+            if field in owned:
+                hint = " (or set duration: 0 to vary it)" if field == "duration" else ""
+                raise SweepSpecError(
+                    f"{where}: {field} is set for every run by the spec's own "
+                    f"{owned[field]}, which would overwrite it{hint}"
+                )
 
     def cost_weights(self) -> CostWeights:
         return CostWeights.from_mapping(self.weights, error=SweepSpecError)

@@ -337,3 +337,44 @@ def test_the_report_says_avic_is_not_in_the_comparison():
     result = ComparisonResult(rows=[row], gains={}, tuning={}, matrix=ComparisonMatrix())
     markdown = format_markdown(result)
     assert "AVIC is not in this comparison" in markdown and "- nowhere" not in markdown
+
+
+# 9. Fields the spec or the matrix sets for every run are not varied behind its back.
+
+
+@pytest.mark.parametrize(
+    "extra, needles",
+    [
+        (
+            "  - path: duration\n    values: [0.5, 1.0]\n",
+            ("parameters[1].path: duration", "spec's own duration (0.2 s)", "duration: 0"),
+        ),
+        (
+            "  - path: random_seed\n    choices: ['1', '2']\n",
+            ("parameters[1].path: random_seed", "seed and repeats"),
+        ),
+    ],
+)
+def test_sweep_refuses_to_vary_what_the_spec_sets(tmp_path, capsys, no_runs, extra, needles):
+    """An audit's sweep over `duration` ran every variant for the spec's 0.2 s, and one over
+    `random_seed` ran three bit-identical variants, both labelled as varied (exit 0)."""
+    _refused(capsys, _sweep(tmp_path, SPEC + extra), *needles)
+
+
+def test_sweep_set_may_not_set_the_seed_either(tmp_path, capsys, no_runs):
+    spec = SPEC.replace("duration: 0.2\n", "duration: 0.2\nset: ['random_seed=7']\n")
+    _refused(capsys, _sweep(tmp_path, spec), "set[0]: random_seed", "seed and repeats")
+
+
+def test_sweep_may_vary_duration_when_the_spec_leaves_it(tmp_path):
+    from avic_drake.sweep_spec import load_sweep_spec
+
+    spec = SPEC.replace("duration: 0.2\n", "") + "  - path: duration\n    values: [0.1, 0.2]\n"
+    path = _write(tmp_path, "spec.yaml", spec)
+    loaded, _ = load_sweep_spec(path)
+    assert [p.path for p in loaded.parameters] == ["sensor.noise_std", "duration"]
+
+
+def test_matrix_scenarios_may_not_set_the_seed(tmp_path, capsys, no_runs):
+    text = MATRIX.replace("'sensor.noise_std=0.01'", "'sensor.noise_std=0.01', 'random_seed=3'")
+    _refused(capsys, _compare(tmp_path, text), "scenarios[1].set[1]: random_seed", "seed + i")
