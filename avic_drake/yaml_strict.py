@@ -208,6 +208,17 @@ def _yaml_kind(value: object) -> str:
     return repr(value)
 
 
+#: Unions whose values must carry their tag (:func:`require_tag`).
+_TAG_REQUIRED: set[frozenset] = set()
+
+
+def require_tag(union: object) -> None:
+    """Values of ``union`` (a ``A | B | ...`` of dataclasses) must name their alternative
+    by tag in a document: Drake's yaml_load_typed reads an untagged mapping as the first
+    alternative, which for a list of controllers silently ran ``{name: AVIC}`` as IC."""
+    _TAG_REQUIRED.add(frozenset(typing.get_args(union)))
+
+
 def check_schema(
     schema: object, value: object, where: str = "", *, error: _Error = ConfigError
 ) -> None:
@@ -232,6 +243,9 @@ def check_schema(
                 raise error(f"{name}: the tag !{value.tag} is not one of {names}")
             check_schema(match[0], value.value, where, error=error)
             return
+        if frozenset(options) in _TAG_REQUIRED:
+            names = ", ".join(f"!{_type_name(o)}" for o in options)
+            raise error(f"{name}: a tag is needed to say which one it is ({names})")
         # Untagged: Drake's yaml_load_typed reads it as the first alternative.
         check_schema(options[0], value, where, error=error)
         return

@@ -162,3 +162,21 @@ def test_check_keys_refuses_unknown_and_missing_keys():
         check_keys({}, ("rules",), "f.yaml", required=("rules",))
     with pytest.raises(ConfigError, match=r"expected a mapping with keys rules, got list"):
         check_keys([], ("rules",), "f.yaml")
+
+
+def test_a_controller_without_its_tag_is_refused_not_run_as_ic(tmp_path):
+    """Drake reads an untagged union entry as the first alternative: `- {name: AVIC}` ran
+    as constant impedance, exit 0 (an audit). Controllers must name their kind."""
+    from avic_drake.scenario import ScenarioError, load_scenario
+
+    path = tmp_path / "untagged.yaml"
+    path.write_text(
+        "duration: 0.2\ncontrollers:\n  - !ConstantImpedance {name: IC}\n  - {name: AVIC}\n"
+    )
+    with pytest.raises(
+        ScenarioError, match=r"controllers\[1\]: a tag is needed .*!ConstantImpedance"
+    ):
+        load_scenario(str(path))
+    path.write_text("duration: 0.2\ncontrollers:\n  - !AdaptiveVariableImpedance {name: AVIC}\n")
+    _, scenario = load_scenario(str(path))
+    assert type(scenario.controllers[0]).__name__ == "AdaptiveVariableImpedance"

@@ -20,6 +20,7 @@ from avic_drake.control.stability import check_pi_stability
 from avic_drake.control.stiffness_estimator import StiffnessEstimatorParams
 from avic_drake.control.switching import SwitchParams
 from avic_drake.validation import Rule, check_fields, check_file_name
+from avic_drake.yaml_strict import require_tag
 
 
 @dataclasses.dataclass(kw_only=True)
@@ -177,3 +178,5 @@ ControllerConfig = (
     | JungAdaptiveReference
     | SerajiIndirectAdaptive
 )
+# A controller in a document names its kind (`- !AdaptiveVariableImpedance {...}`).
+require_tag(ControllerConfig)
