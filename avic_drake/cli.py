@@ -105,7 +105,7 @@ def check(
     failing = [m for m in margins if not m.passes(MIN_DECAY_RATE)]
     refused = failing or loaded.refusals()
     loops = len({(m.controller, m.mode) for m in margins})
-    for note in loaded.notes():
+    for note in loaded.notes() + loaded.settling_notes():
         print(f"note: {note}")
     # The verdict is the last line.
     print(

@@ -96,13 +96,26 @@ class Scenario:
         stiffness_range, stiffnesses = self._checked_stiffnesses()
         margins = []
         for controller in self.controllers:
-            margins += _controller_margins(
-                self.environment.resolve_controller(controller),
-                self.environment.control_period,
-                self.sensor,
-                stiffness_range,
-                stiffnesses,
-            )
+            try:
+                # Overflow shows as non-finite matrices (refused below), not as warnings.
+                with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+                    margins += _controller_margins(
+                        self.environment.resolve_controller(controller),
+                        self.environment.control_period,
+                        self.sensor,
+                        stiffness_range,
+                        stiffnesses,
+                    )
+            except ConfigError:
+                raise  # the check's own refusal, or a field's
+            except (ArithmeticError, ValueError, np.linalg.LinAlgError) as e:
+                # The loop's matrices overflowed or lost finiteness: a parameter the field
+                # rules let through (1e300, 5e-324) is far outside any physical range.
+                raise SampledStabilityError(
+                    f"{controller.name}: the sampled-loop check cannot evaluate this "
+                    f"configuration ({type(e).__name__}: {e}); a parameter is far outside any "
+                    "physical range"
+                ) from None
         return margins
 
     def _checked_stiffnesses(self) -> tuple[tuple[float, float] | None, tuple[float, ...]]:
@@ -144,13 +157,13 @@ class Scenario:
         notes = self.environment.filter_notes(self.controllers)
         notes += self._per_seraji(seraji_servo_note)
         notes += [line for refused, line in self._per_seraji(seraji_memory_line) if not refused]
-        notes += self._settling_notes()
         return notes
 
-    def _settling_notes(self) -> list[str]:
+    def settling_notes(self) -> list[str]:
         """``sampled_stability.settling_notes`` of every controller over the shortest
         segment of constant f_d and k_e (reduced plant; the cell's holds are the
-        supervisor's)."""
+        supervisor's): printed by ``check`` beside the margins (a run's own table then
+        says "not settled")."""
         if self.environment.has_geometry:
             return []
         starts = self.environment.segment_times(self.duration)

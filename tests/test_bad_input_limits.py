@@ -148,3 +148,49 @@ def test_a_set_value_that_sets_a_second_field_is_refused(capsys) -> None:
     line = _refused(capsys, ["check", "paper_6_1", "--set", "duration=0.2\nrandom_seed: 5"])
     assert "--set duration: the value must be one YAML value for duration" in line
     assert "'random_seed'" in line
+
+
+# Values the field rules let through but the arithmetic cannot (an audit, helper-30).
+
+_ALL_FIVE = """
+duration: 0.05
+environment:
+  desired_force: {times: [0.0], values: [5.0]}
+  stiffness: {times: [0.0], values: [500.0]}
+controllers:
+  - !ConstantImpedance {name: IC}
+  - !AdaptiveVariableImpedance {name: AVIC}
+  - !DuanAdaptiveImpedance {name: Duan2018}
+  - !SerajiIndirectAdaptive {name: Seraji1997}
+"""
+
+
+@pytest.mark.parametrize(
+    "assignment, needle",
+    [
+        ("controllers[1].robust.delay_limit=1e300", "AVIC: the sampled-loop check cannot"),
+        ("controllers[1].robust.damping_ratio_limit=5e-324", "AVIC: the sampled-loop check"),
+        ("controllers[3].impedance.stiffness=1e300", "Seraji1997: the sampled-loop check"),
+        ("controllers[3].impedance.mass=5e-324", "Seraji1997: the sampled-loop check"),
+        ("controllers[3].stiffness_std=1e200", "numerical OverflowError"),
+        ("controllers[1].estimator.relative_excitation=1e300", "numerical OverflowError"),
+    ],
+)
+def test_absurd_magnitudes_end_in_one_line_not_a_traceback(tmp_path, capsys, assignment, needle):
+    """Each gave a traceback (exit 1), some after a RuntimeWarning; now exit 2 and only the
+    error line on stderr."""
+    path = tmp_path / "all.yaml"
+    path.write_text(_ALL_FIVE)
+    argv = ["run", str(path), "--set", assignment, "--output", str(tmp_path / "out")]
+    code = cli.main(argv)
+    err = [line for line in capsys.readouterr().err.splitlines() if "note:" not in line]
+    assert code == EXIT_BAD_INPUT, err
+    assert len(err) == 1 and err[0].startswith("avic-drake: error: ") and needle in err[0], err
+    assert not (tmp_path / "out").exists()
+
+
+def test_fuzzy_domains_are_bounded_so_the_gains_stay_finite(capsys):
+    argv = ["check", "paper_6_1", "--set", "controllers[1].fuzzy.rate_range=5e-324"]
+    assert cli.main(argv) == EXIT_BAD_INPUT
+    err = capsys.readouterr().err
+    assert "fuzzy.rate_range (X_ec) must be in [1e-06, 1e+09]" in err

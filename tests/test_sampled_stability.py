@@ -717,7 +717,8 @@ def test_a_slow_loop_loads_with_a_settling_note_and_a_fast_one_without() -> None
 
     slow = scenario(3000.0, 200.0)
     slow.validate()
-    (note,) = slow.notes()
+    assert slow.notes() == []  # run's notes: its own table says "not settled"
+    (note,) = slow.settling_notes()
     assert note.startswith("IC: IC mode is stable but slow: a step of f_d is still 85.2 %")
     assert "3 s segment on k_e = 200 N/m" in note
-    assert scenario(100.0, 2000.0).notes() == []
+    assert scenario(100.0, 2000.0).settling_notes() == []

@@ -81,6 +81,11 @@ class FuzzyConfigError(ConfigError):
     """Invalid fuzzy controller configuration (parameters or rule file)."""
 
 
+#: The basic domains X_e, X_ec, Y_b lie in this range (in their own units): 5e-324 made
+#: K = 3 / X infinite and the inference input NaN mid-run, 1e300 overflowed Δb.
+FUZZY_RANGE_LIMITS = (1e-6, 1e9)
+
+
 @dataclasses.dataclass(kw_only=True)
 class FuzzyParams:
     """Fuzzy damping controller parameters (Sect. 4.1)."""
@@ -114,6 +119,12 @@ class FuzzyParams:
                 raise FuzzyConfigError(f"fuzzy.{field} ({symbol}) must be finite, got {value!r}")
             if value <= 0:
                 raise FuzzyConfigError(f"fuzzy.{field} ({symbol}) must be > 0, got {value!r}")
+            if not FUZZY_RANGE_LIMITS[0] <= value <= FUZZY_RANGE_LIMITS[1]:
+                low, high = FUZZY_RANGE_LIMITS
+                raise FuzzyConfigError(
+                    f"fuzzy.{field} ({symbol}) must be in [{low:g}, {high:g}] (its gain 3 / "
+                    f"{symbol} then stays finite in every inference), got {value!r}"
+                )
         if self.defuzzification not in DEFUZZIFICATION_METHODS:
             choices = ", ".join(repr(m) for m in DEFUZZIFICATION_METHODS)
             raise FuzzyConfigError(
