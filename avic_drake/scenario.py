@@ -21,7 +21,11 @@ from pydrake.common.yaml import yaml_load_typed
 
 from avic_drake.bounds import check_delay_samples, check_run_cost
 from avic_drake.cell.config import TrimmingCell
-from avic_drake.control.baseline_loops import seraji_memory_line, seraji_servo_note
+from avic_drake.control.baseline_loops import (
+    seraji_memory_line,
+    seraji_prior_note,
+    seraji_servo_note,
+)
 from avic_drake.control.config import (
     AdaptiveVariableImpedance,
     ConstantImpedance,
@@ -157,6 +161,25 @@ class Scenario:
         notes = self.environment.filter_notes(self.controllers)
         notes += self._per_seraji(seraji_servo_note)
         notes += [line for refused, line in self._per_seraji(seraji_memory_line) if not refused]
+        notes += self._seraji_prior_notes()
+        return notes
+
+    def _seraji_prior_notes(self) -> list[str]:
+        """``baseline_loops.seraji_prior_note`` on the softest k_e checked and the smallest
+        f_d > 0 of the run (where the prior's force is least); reduced plant (the cell's
+        supervisor presses the pad onto the panel)."""
+        if self.environment.has_geometry:
+            return []
+        forces = [f for f in self.environment.desired_force.values if f > 0]
+        if not forces:
+            return []
+        stiffness = min(stiffness_grid(*self._checked_stiffnesses()))
+        notes = []
+        for controller in self.controllers:
+            if isinstance(controller, SerajiIndirectAdaptive):
+                note = seraji_prior_note(controller, stiffness=stiffness, desired_force=min(forces))
+                if note is not None:
+                    notes.append(note)
         return notes
 
     def settling_notes(self) -> list[str]:

@@ -129,3 +129,33 @@ def test_tuned_matrix_seraji_is_neither_refused_nor_noted() -> None:
         scenario, controllers=[dataclasses.replace(tuned, forgetting=0.95)]
     )
     assert shorter.refusals()  # 20 samples < 2 x 11.5
+
+
+def test_a_prior_that_holds_the_force_below_the_contact_threshold_gets_a_note() -> None:
+    """An audit's draw: k̂_0 = 10260 N/m on 51.6 N/m holds 0.026 N for f_d = 4.35 N, below the
+    0.2 N gate, for the whole run (the RLS never starts). The note's force is the run's."""
+    from avic_drake.control.baseline_loops import seraji_prior_force
+
+    config = SerajiIndirectAdaptive(
+        impedance=SerajiImpedanceParams(mass=0.2654, damping=57.5, stiffness=52130.0),
+        forgetting=0.98,
+        initial_stiffness=10260.0,
+    )
+    environment = ReducedEnvironment(
+        stiffness=Schedule(times=[0.0], values=[51.58]),
+        desired_force=Schedule(times=[0.0], values=[4.352]),
+        control_period=5e-4,
+    )
+    scenario = Scenario(duration=1.0, environment=environment, controllers=[config])
+    scenario.validate()
+    (note,) = scenario.notes()
+    assert "holds the force at 0.0262 N" in note and "never starts" in note
+    run = simulate_controller(scenario, config)
+    force = run.columns["contact_force"][-1]
+    predicted = seraji_prior_force(config, stiffness=51.58, desired_force=4.352)
+    assert force == pytest.approx(predicted, rel=0.01)
+    # The matrix's tuned Seraji on its softest surface (50 N/m, f_d 5 N) is above the gate.
+    tuned = SerajiIndirectAdaptive(
+        impedance=SerajiImpedanceParams(mass=1.0, damping=400.0, stiffness=21147.4)
+    )
+    assert seraji_prior_force(tuned, stiffness=50.0, desired_force=5.0) > tuned.contact_threshold

@@ -207,6 +207,36 @@ def seraji_memory_line(
     )
 
 
+def seraji_prior_force(
+    config: SerajiIndirectAdaptive, *, stiffness: float, desired_force: float
+) -> float:
+    """The force [N] Seraji's impedance settles at before its estimator starts, on a surface
+    at rest at the given reference: m_d ë + b_d ė + k_d (x - x_r) = f_d - k_e (x - x_e) with
+    x_r = x_e + f_d / k̂_e(prior) holds f = k_e f_d (1 + k_d / k̂_0) / (k_d + k_e)."""
+    k_d, k_0 = config.impedance.stiffness, config.initial_stiffness
+    return stiffness * desired_force * (1.0 + k_d / k_0) / (k_d + stiffness)
+
+
+def seraji_prior_note(
+    config: SerajiIndirectAdaptive, *, stiffness: float, desired_force: float
+) -> str | None:
+    """A note when :func:`seraji_prior_force` on the softest k_e and smallest f_d > 0 a
+    scenario runs is at or below the RLS ``contact_threshold``: the estimator, which only
+    updates above it, never starts, and the force stays there (an audit: 0.026 N for
+    f_d = 4.35 N on 51.6 N/m with k̂_0 = 10260 N/m, for the whole 4 s); None otherwise."""
+    force = seraji_prior_force(config, stiffness=stiffness, desired_force=desired_force)
+    if force > config.contact_threshold:
+        return None
+    return (
+        f"{config.name}: on k_e = {stiffness:.4g} N/m its prior k_e = "
+        f"{config.initial_stiffness:g} N/m holds the force at {force:.3g} N for f_d = "
+        f"{desired_force:g} N, at or below its contact_threshold {config.contact_threshold:g} "
+        "N: the RLS, which updates only above it, never starts and the force stays there "
+        "(lower initial_stiffness or contact_threshold; the surface at rest at its given "
+        "position)"
+    )
+
+
 def duan_loops(config: DuanAdaptiveImpedance, period: float) -> list[ModeLoop]:
     return [ModeLoop(DUAN_MODE, duan_controller(config, period))]
 
