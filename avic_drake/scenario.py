@@ -177,7 +177,12 @@ class Scenario:
         notes = []
         for controller in self.controllers:
             if isinstance(controller, SerajiIndirectAdaptive):
-                note = seraji_prior_note(controller, stiffness=stiffness, desired_force=min(forces))
+                note = seraji_prior_note(
+                    controller,
+                    stiffness=stiffness,
+                    desired_force=min(forces),
+                    noise_std=self.sensor.noise_std,
+                )
                 if note is not None:
                     notes.append(note)
         return notes

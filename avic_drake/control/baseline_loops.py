@@ -218,14 +218,23 @@ def seraji_prior_force(
 
 
 def seraji_prior_note(
-    config: SerajiIndirectAdaptive, *, stiffness: float, desired_force: float
+    config: SerajiIndirectAdaptive,
+    *,
+    stiffness: float,
+    desired_force: float,
+    noise_std: float = 0.0,
 ) -> str | None:
-    """A note when :func:`seraji_prior_force` on the softest k_e and smallest f_d > 0 a
-    scenario runs is at or below the RLS ``contact_threshold``: the estimator, which only
-    updates above it, never starts, and the force stays there (an audit: 0.026 N for
-    f_d = 4.35 N on 51.6 N/m with k̂_0 = 10260 N/m, for the whole 4 s); None otherwise."""
+    """A note when even the first press's peak, :func:`seraji_prior_force` times 1 plus the
+    step overshoot exp(-π ζ / sqrt(1 - ζ²)) of m_d s² + b_d s + (k_d + k_e), plus 3 σ of
+    sensor noise, stays at or below the RLS ``contact_threshold`` on the softest k_e and
+    smallest f_d > 0 a scenario runs: the estimator, which only updates above it, never
+    starts, and the force stays there (an audit: 0.026 N for f_d = 4.35 N on 51.6 N/m with
+    k̂_0 = 10260 N/m, for the whole 4 s); None otherwise."""
     force = seraji_prior_force(config, stiffness=stiffness, desired_force=desired_force)
-    if force > config.contact_threshold:
+    imp = config.impedance
+    zeta = imp.damping / (2.0 * math.sqrt((imp.stiffness + stiffness) * imp.mass))
+    overshoot = math.exp(-math.pi * zeta / math.sqrt(1.0 - zeta**2)) if zeta < 1.0 else 0.0
+    if force * (1.0 + overshoot) + 3.0 * noise_std > config.contact_threshold:
         return None
     return (
         f"{config.name}: on k_e = {stiffness:.4g} N/m its prior k_e = "
