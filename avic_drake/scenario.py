@@ -162,6 +162,29 @@ class Scenario:
         notes += self._per_seraji(seraji_servo_note)
         notes += [line for refused, line in self._per_seraji(seraji_memory_line) if not refused]
         notes += self._seraji_prior_notes()
+        notes += self._estimator_range_notes()
+        return notes
+
+    def _estimator_range_notes(self) -> list[str]:
+        """A scheduled AVIC whose estimator range does not hold every k_e the scenario runs:
+        k̂_e is clipped to ``estimator.stiffness_range``, so on a stiffer surface its loop
+        runs hotter than designed (an audit: a step to 1e6 N/m with the default k_max 1e5
+        lost contact three times, peak 28 f_d, before it settled)."""
+        _, stiffnesses = self._checked_stiffnesses()
+        notes = []
+        for controller in self.controllers:
+            if not (isinstance(controller, AdaptiveVariableImpedance) and controller.schedule):
+                continue
+            low, high = (float(v) for v in controller.estimator.stiffness_range)
+            outside = [k for k in stiffnesses if not low <= k <= high]
+            if outside:
+                notes.append(
+                    f"{controller.name}: the environment runs k_e = "
+                    f"{', '.join(f'{k:.4g}' for k in outside)} N/m, outside "
+                    f"estimator.stiffness_range [{low:g}, {high:g}] N/m: k̂_e is clipped to "
+                    "it, and the loop scheduled on it is not the one checked there (widen "
+                    "the range)"
+                )
         return notes
 
     def _seraji_prior_notes(self) -> list[str]:

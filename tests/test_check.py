@@ -249,3 +249,23 @@ def test_the_readme_s_stability_limits_at_1khz():
     pi = brentq(lambda k: radius(AdaptiveVariableImpedance(schedule=False), "PI", k), 1e3, 1e6)
     assert ic == pytest.approx(8.6e5, rel=0.01)
     assert pi == pytest.approx(4.1e4, rel=0.01)
+
+
+def test_a_stiffness_outside_the_estimators_range_is_named(tmp_path, capsys):
+    """k̂_e is clipped to estimator.stiffness_range: a run on a stiffer surface gets a note
+    from check (an audit's step to 1e6 N/m lost contact three times before it settled)."""
+    path = tmp_path / "stiff.yaml"
+    path.write_text(
+        "duration: 1.0\nenvironment:\n  desired_force: {times: [0.0], values: [2.866]}\n"
+        "  stiffness: {times: [0.0, 0.5], values: [1.045e5, 1.0e6]}\n"
+        "  control_period: 0.002\nsensor: {lag_time_constant: 0.001}\n"
+        "controllers:\n  - !AdaptiveVariableImpedance\n    name: AVIC\n"
+        "    impedance: {mass: 0.269, damping: 15.25, damping_floor: 10.0}\n"
+    )
+    assert main(["check", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "note: AVIC: the environment runs k_e = 1.045e+05, 1e+06 N/m, outside" in out
+    assert "[50, 100000] N/m" in out
+    path.write_text(path.read_text().replace("1.045e5, 1.0e6", "1.0e4, 1.0e5"))
+    assert main(["check", str(path)]) == 0
+    assert "outside estimator.stiffness_range" not in capsys.readouterr().out
