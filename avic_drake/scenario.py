@@ -181,9 +181,10 @@ class Scenario:
                 notes.append(
                     f"{controller.name}: the environment runs k_e = "
                     f"{', '.join(f'{k:.4g}' for k in outside)} N/m, outside "
-                    f"estimator.stiffness_range [{low:g}, {high:g}] N/m: k̂_e is clipped to "
-                    "it, and the loop scheduled on it is not the one checked there (widen "
-                    "the range)"
+                    f"estimator.stiffness_range [{low:g}, {high:g}] N/m: k̂_e cannot follow "
+                    "it (clipped to the range), so its damping and gains there are scheduled "
+                    "on a wrong k̂_e; the check holds that loop, but a step onto such a surface "
+                    "can bounce (widen the range)"
                 )
         return notes
 
