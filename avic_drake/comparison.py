@@ -163,6 +163,11 @@ class ComparisonMatrix:
         for i, name in enumerate(names):
             if not name:
                 raise MatrixError(f"scenarios[{i}].name: a name is needed")
+            if not name.isprintable() or "|" in name or len(name) > 100:
+                raise MatrixError(
+                    f"scenarios[{i}].name {name!r}: printable text of at most 100 characters "
+                    "without '|' (it is a row of the CSV and the Markdown tables)"
+                )
             if name in names[:i]:
                 raise MatrixError(f"scenarios[{i}].name: {name!r} is used twice")
         controllers = [c.name for c in self.controllers]

@@ -378,3 +378,10 @@ def test_sweep_may_vary_duration_when_the_spec_leaves_it(tmp_path):
 def test_matrix_scenarios_may_not_set_the_seed(tmp_path, capsys, no_runs):
     text = MATRIX.replace("'sensor.noise_std=0.01'", "'sensor.noise_std=0.01', 'random_seed=3'")
     _refused(capsys, _compare(tmp_path, text), "scenarios[1].set[1]: random_seed", "seed + i")
+
+
+@pytest.mark.parametrize("name", ["c\\nd", "a|b"])
+def test_matrix_scenario_names_fit_the_tables(tmp_path, capsys, no_runs, name):
+    """A name with a newline or a '|' broke comparison.md's tables (an audit)."""
+    text = MATRIX.replace("{name: b,", '{name: "' + name + '",')
+    _refused(capsys, _compare(tmp_path, text), "scenarios[1].name", "without '|'")
