@@ -152,11 +152,16 @@ class SweepParameter:
 
 
 def _yaml_float(value: float) -> str:
-    """``value`` as YAML reads it back: ``.nan``, ``.inf`` and ``-.inf`` for the non-finite."""
+    """``value`` as YAML reads it back: ``.nan``, ``.inf`` and ``-.inf`` for the non-finite,
+    an integer for an integral value."""
     if math.isnan(value):
         return ".nan"
     if math.isinf(value):
         return ".inf" if value > 0 else "-.inf"
+    if value == int(value) and abs(value) < 2**53:
+        # An integral value as a YAML int: a float field takes it, and an integer field
+        # (random_seed, switch.min_dwell) can be swept with `values` too ("1.0" was refused).
+        return str(int(value))
     return repr(value)
 
 

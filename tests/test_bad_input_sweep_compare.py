@@ -268,7 +268,7 @@ def test_dask_address_form_and_connection_are_one_line(tmp_path, capsys, no_runs
     [
         (
             "values: [0.0, -1.0, .nan]",
-            ("variant 1 (sensor.noise_std=-1.0)", "must be finite and >= 0", "got -1.0"),
+            ("variant 1 (sensor.noise_std=-1)", "must be finite and >= 0", "got -1"),
         ),
         ("values: [0.0, .nan]", ("variant 1 (sensor.noise_std=.nan)", "got nan")),
         ('choices: ["0.0", "abc"]', ("variant 1 (sensor.noise_std=abc)", "'abc'")),
@@ -385,3 +385,18 @@ def test_matrix_scenario_names_fit_the_tables(tmp_path, capsys, no_runs, name):
     """A name with a newline or a '|' broke comparison.md's tables (an audit)."""
     text = MATRIX.replace("{name: b,", '{name: "' + name + '",')
     _refused(capsys, _compare(tmp_path, text), "scenarios[1].name", "without '|'")
+
+
+def test_an_integer_field_can_be_swept_with_values(tmp_path):
+    """Integral values are written as YAML ints ("1.0" was refused by an int field:
+    `expected an integer, got the number 1.0`), and float fields take them too."""
+    from avic_drake.sweep_spec import load_sweep_spec
+
+    spec = SPEC + "  - path: controllers[1].switch.min_dwell\n    range: [0, 10]\n    count: 3\n"
+    loaded, _ = load_sweep_spec(_write(tmp_path, "spec.yaml", spec))
+    assert [p.assignment(v) for p in loaded.parameters for v in p.grid_values()] == [
+        "sensor.noise_std=0",
+        "controllers[1].switch.min_dwell=0",
+        "controllers[1].switch.min_dwell=5",
+        "controllers[1].switch.min_dwell=10",
+    ]
