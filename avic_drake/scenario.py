@@ -371,7 +371,15 @@ def _set_one(scenario: Scenario, assignment: str) -> Scenario:
         chain.append((node, key))
         node = _child(node, key, path)
     last = keys[-1]
-    if schema_fields(type(node)) is None or isinstance(last, int):
+    if isinstance(last, int):
+        # A list item as a whole (`controllers[0]=...`, `stiffness.values[0]=...`): the
+        # assignment sets a field, so the list is set whole.
+        owner = path[: path.rindex("[")]
+        raise ScenarioError(
+            f"--set {path}: a list item cannot be set on its own; set the whole list "
+            f"({owner}=[...]) or a field of an item ({owner}[{last}].FIELD=...)"
+        )
+    if schema_fields(type(node)) is None:
         raise ScenarioError(f"--set {path}: {path.rsplit('.', 1)[0]} is not a mapping of fields")
     if last not in schema_fields(type(node)):
         raise ScenarioError(f"--set {path}: unknown field {last!r} of {type(node).__name__}")
@@ -409,9 +417,10 @@ def _set_one(scenario: Scenario, assignment: str) -> Scenario:
 
 def _child(node: object, key: str | int, path: str) -> object:
     if isinstance(key, int):
-        if not isinstance(node, list) or not 0 <= key < len(node):
-            size = len(node) if isinstance(node, list) else 0
-            raise ScenarioError(f"--set {path}: index [{key}] is out of range ({size} items)")
+        if not isinstance(node, list):
+            raise ScenarioError(f"--set {path}: [{key}] indexes {type(node).__name__}, not a list")
+        if not 0 <= key < len(node):
+            raise ScenarioError(f"--set {path}: index [{key}] is out of range ({len(node)} items)")
         return node[key]
     fields = schema_fields(type(node))
     if fields is None or key not in fields:

@@ -194,3 +194,18 @@ def test_fuzzy_domains_are_bounded_so_the_gains_stay_finite(capsys):
     assert cli.main(argv) == EXIT_BAD_INPUT
     err = capsys.readouterr().err
     assert "fuzzy.rate_range (X_ec) must be in [1e-06, 1e+09]" in err
+
+
+@pytest.mark.parametrize(
+    "assignment, needle",
+    [
+        ("environment.stiffness.values[0]=1000.0", "a list item cannot be set on its own"),
+        ("controllers[0]=!ConstantImpedance {name: Z}", "set the whole list (controllers=[...])"),
+        ("controllers[0][0].name=X", "[0] indexes ConstantImpedance, not a list"),
+    ],
+)
+def test_set_names_what_a_list_path_can_and_cannot_do(capsys, assignment, needle):
+    """The audit saw "is not a mapping of fields" for a list item (it is a mapping's list)
+    and "out of range (0 items)" for an index into a controller."""
+    line = _refused(capsys, ["check", "paper_6_1", "--set", assignment])
+    assert needle in line, line
