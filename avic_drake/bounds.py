@@ -1,4 +1,4 @@
-"""Bounds on what one run may cost: control steps, delay buffers, centroid grids.
+"""Bounds on what one run may cost: control steps, delay buffers, centroid grids, input files.
 
 Every accepted scenario finishes in bounded time and memory. The limits, and the measured
 costs behind them (this 2-core machine):
@@ -30,6 +30,11 @@ costs behind them (this 2-core machine):
   the reduced plant's diagram at SECONDS_PER_STEP, minutes batched). The run count is
   checked from the spec's sizes before any variant is built (``count: 1e9`` never becomes an
   array), the steps once every variant's duration and period are known.
+- **Input files** (scenarios, fuzzy rule files, sweep specs, comparison matrices, --gains
+  files, cell model directives and the model files they add): a regular file of at most
+  ``MAX_INPUT_BYTES`` (16 MB; the largest shipped one, flexible_panel.sdf, is 21 kB),
+  checked before it is opened (``yaml_strict.check_input_file``), so ``/dev/zero`` cannot
+  fill memory and a named pipe cannot hang a load.
 """
 
 import dataclasses
@@ -47,6 +52,8 @@ MAX_CENTROID_RESOLUTION = 10_001
 MAX_TOTAL_RUNS = 100_000
 #: Control steps of one sweep or comparison, all its runs together.
 MAX_TOTAL_STEPS = 200_000_000
+#: Bytes of one input file (scenario, rule file, sweep spec, matrix, gains, model file).
+MAX_INPUT_BYTES = 16_000_000
 
 #: Measured wall time per control step [s] (see the module docstring).
 SECONDS_PER_STEP = {"reduced": 1.25e-4, "cell": 1.6e-3}

@@ -48,7 +48,13 @@ from avic_drake.sweep import CostWeights, SweepResult, candidate_config, replace
 from avic_drake.sweep_spec import SweepParameter, check_parameters
 from avic_drake.tasks import RunResult, RunTask, task_scenario
 from avic_drake.validation import check_seed
-from avic_drake.yaml_strict import check_keys, load_typed_file, parse, read_text
+from avic_drake.yaml_strict import (
+    check_input_file,
+    check_keys,
+    load_typed_file,
+    parse,
+    read_text,
+)
 
 __all__ = [
     "COLUMNS",
@@ -212,7 +218,9 @@ def load_matrix(
     path = pathlib.Path(name_or_path)
     if name_or_path in builtins and not path.exists():
         path = builtins[name_or_path]
-    if not path.is_file():
+    if path.exists():
+        check_input_file(path, error=MatrixError, what="a matrix YAML file")
+    else:
         known = ", ".join(builtins)
         raise MatrixError(f"{name_or_path}: no such matrix file or built-in ({known})")
     matrix = load_typed_file(ComparisonMatrix, path, error=MatrixError)

@@ -41,7 +41,13 @@ from avic_drake.errors import ConfigError
 from avic_drake.plants.reduced import ReducedEnvironment
 from avic_drake.systems.sensor import SensorParams
 from avic_drake.validation import Rule, check_fields, check_seed
-from avic_drake.yaml_strict import check_schema, load_typed_file, parse, schema_fields
+from avic_drake.yaml_strict import (
+    check_input_file,
+    check_schema,
+    load_typed_file,
+    parse,
+    schema_fields,
+)
 
 BUILTIN_DIR = pathlib.Path(__file__).parent / "scenarios"
 
@@ -235,8 +241,10 @@ def resolve_scenario(name_or_path: str) -> pathlib.Path:
     """A scenario file from a path or a built-in name; ScenarioError if neither."""
     path = pathlib.Path(name_or_path)
     if path.suffix in (".yaml", ".yml") or path.exists():
-        if not path.is_file():
+        if not path.exists():
             raise ScenarioError(f"scenario file not found: {name_or_path}")
+        # A folder, a device (/dev/zero), a named pipe or an oversized file, by name.
+        check_input_file(path, error=ScenarioError, what="a scenario YAML file")
         return path
     builtins = builtin_scenarios()
     if name_or_path in builtins:

@@ -4,6 +4,9 @@
 is read as 0.2, and PyYAML lets the last of two equal keys win. This module reads the
 bytes itself and refuses, in one line naming the file and the place:
 
+- a path that is not a regular file (a device such as ``/dev/zero``, a named pipe, a
+  folder) or is larger than ``bounds.MAX_INPUT_BYTES``, before it is opened
+  (:func:`check_input_file`);
 - input that is not UTF-8 text (binary bytes, a NUL byte, an invalid sequence, with its byte
   offset); a UTF-8 byte-order mark is accepted and dropped;
 - a mapping with the same key twice (naming the key and both lines);
@@ -17,14 +20,17 @@ Tagged mappings (``!AdaptiveVariableImpedance {...}``) are kept as :class:`Tagge
 """
 
 import dataclasses
+import os
 import pathlib
 import re
+import stat
 import types
 import typing
 from collections.abc import Iterable
 
 import yaml
 
+from avic_drake.bounds import MAX_INPUT_BYTES
 from avic_drake.errors import ConfigError
 
 _Error = type[ConfigError]
@@ -40,18 +46,86 @@ class Tagged(typing.NamedTuple):
     value: object
 
 
-def read_text(path: str | pathlib.Path, *, error: _Error = ConfigError) -> str:
-    """The file's text: UTF-8 (with or without a BOM); ``error`` naming the file otherwise."""
-    path = pathlib.Path(path)
+def _kind(mode: int) -> str:
+    """What a non-regular file is, for the message."""
+    for test, name in (
+        (stat.S_ISCHR, "a character device"),
+        (stat.S_ISBLK, "a block device"),
+        (stat.S_ISFIFO, "a named pipe"),
+        (stat.S_ISSOCK, "a socket"),
+    ):
+        if test(mode):
+            return name
+    return "a special file"
+
+
+def check_input_file(
+    path: str | pathlib.Path,
+    *,
+    error: _Error = ConfigError,
+    limit: int = MAX_INPUT_BYTES,
+    what: str = "a YAML file",
+) -> os.stat_result:
+    """The stat of ``path``, a regular file of at most ``limit`` bytes; ``error`` naming the
+    file otherwise (missing, a folder, a device or named pipe, too large; ``what`` the file
+    it should be). Nothing is opened, so a named pipe cannot block."""
     try:
-        data = path.read_bytes()
-    except FileNotFoundError:
+        info = os.stat(path)
+    except (FileNotFoundError, NotADirectoryError):
         raise error(f"{path}: file not found") from None
-    except IsADirectoryError:
-        raise error(f"{path}: is a folder, not a YAML file") from None
     except OSError as e:
         raise error(f"{path}: cannot read ({e.strerror or e})") from None
-    return decode_text(data, str(path), error=error)
+    if stat.S_ISDIR(info.st_mode):
+        raise error(f"{path}: is a folder, not {what}")
+    if not stat.S_ISREG(info.st_mode):
+        raise error(f"{path}: is not a regular file ({_kind(info.st_mode)}); give {what}")
+    _check_size(path, info.st_size, limit, error)
+    return info
+
+
+def _check_size(path: str | pathlib.Path, size: int, limit: int, error: _Error) -> None:
+    if size > limit:
+        raise error(
+            f"{path}: is {size} bytes, larger than the limit of {limit} bytes "
+            f"({limit / 1e6:g} MB) of an input file"
+        )
+
+
+def read_bytes(
+    path: str | pathlib.Path,
+    *,
+    error: _Error = ConfigError,
+    limit: int = MAX_INPUT_BYTES,
+    what: str = "a YAML file",
+) -> bytes:
+    """The bytes of ``path`` after :func:`check_input_file`; opened non-blocking and checked
+    again on the open file, and read to at most ``limit`` bytes, so a file swapped or grown
+    after the check cannot block or fill memory."""
+    check_input_file(path, error=error, limit=limit, what=what)
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_NOCTTY | os.O_CLOEXEC)
+    except OSError as e:
+        raise error(f"{path}: cannot read ({e.strerror or e})") from None
+    with os.fdopen(fd, "rb") as file:
+        mode = os.fstat(fd).st_mode
+        if not stat.S_ISREG(mode):
+            raise error(f"{path}: is not a regular file ({_kind(mode)}); give {what}")
+        try:
+            data = file.read(limit + 1)
+        except OSError as e:
+            raise error(f"{path}: cannot read ({e.strerror or e})") from None
+    if len(data) > limit:
+        raise error(
+            f"{path}: grew past the limit of {limit} bytes ({limit / 1e6:g} MB) of an input "
+            "file while it was read"
+        )
+    return data
+
+
+def read_text(path: str | pathlib.Path, *, error: _Error = ConfigError) -> str:
+    """The file's text: UTF-8 (with or without a BOM), from a regular file of at most
+    MAX_INPUT_BYTES (:func:`read_bytes`); ``error`` naming the file otherwise."""
+    return decode_text(read_bytes(path, error=error), str(path), error=error)
 
 
 def decode_text(data: bytes, name: str, *, error: _Error = ConfigError) -> str:

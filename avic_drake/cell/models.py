@@ -21,6 +21,7 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.parsing import (
     FlattenModelDirectives,
     LoadModelDirectives,
+    ModelDirectives,
     ModelInstanceInfo,
     Parser,
     ProcessModelDirectives,
@@ -29,6 +30,7 @@ from pydrake.multibody.plant import MultibodyPlant
 
 from avic_drake.cell.names import CELL_DIRECTIVES_URL, PACKAGE_NAME, ROBOTS, WORKPIECE
 from avic_drake.errors import ConfigError
+from avic_drake.yaml_strict import check_input_file
 
 #: The models folder of the installed package (``models/`` of the source tree).
 MODELS_DIR: pathlib.Path = pathlib.Path(str(importlib.resources.files("avic_drake") / "models"))
@@ -69,40 +71,81 @@ def _ResolveFile(parser: Parser, url_or_path: str) -> pathlib.Path:
     return pathlib.Path(url_or_path)
 
 
+def _ModelErrorOf(err: BaseException, path: pathlib.Path) -> ModelError:
+    """A one-line ModelError naming ``path`` for Drake's ``err`` (its full text kept)."""
+    message = _FirstLine(err)
+    if path.name not in message:
+        message = f"{path}: {message}"
+    error = ModelError(message)
+    error.drake_message = str(err)
+    return error
+
+
+def _CheckFile(path: pathlib.Path, url_or_path: str, what: str) -> None:
+    """ModelError unless ``path`` (``url_or_path`` resolved) is a regular file within
+    MAX_INPUT_BYTES: Drake would read a device such as /dev/zero without end and block on a
+    named pipe."""
+    if not path.exists():
+        raise ModelError(f"{url_or_path}: {what} not found")
+    check_input_file(path, error=ModelError, what=f"a {what}")
+
+
+def _CheckedDirectives(
+    parser: Parser, url_or_path: str, seen: frozenset[pathlib.Path] = frozenset()
+) -> ModelDirectives:
+    """The directives of ``url_or_path``; it, every nested directives file and every model
+    file they add checked (:func:`_CheckFile`) before Drake opens it."""
+    path = _ResolveFile(parser, url_or_path)
+    _CheckFile(path, url_or_path, "model directives file")
+    try:
+        directives = LoadModelDirectives(str(path))
+    except (RuntimeError, ValueError, OSError) as err:
+        raise _ModelErrorOf(err, path) from None
+    seen = seen | {path.resolve()}
+    for directive in directives.directives:
+        try:
+            if directive.add_model:
+                url = directive.add_model.file
+                _CheckFile(_ResolveFile(parser, url), url, "model file")
+            if directive.add_directives:
+                url = directive.add_directives.file
+                nested = _ResolveFile(parser, url)
+                if nested.exists() and nested.resolve() in seen:
+                    raise ModelError(f"add_directives {url} includes itself (a loop)")
+                _CheckedDirectives(parser, url, seen)
+        except ModelError as err:
+            if path.name in str(err):
+                raise
+            raise ModelError(f"{path}: {err}") from None
+    return directives
+
+
 def LoadCellModels(
     plant: MultibodyPlant, directives_file: str = CELL_DIRECTIVES_URL
 ) -> list[ModelInstanceInfo]:
     """Adds the cell (or any directives file, URL or path) to the unfinalized ``plant``.
 
     Raises ModelError with a one-line message naming the file on any failure (missing file,
-    malformed YAML/XML, unknown package URI, ...).
+    not a regular file, malformed YAML/XML, unknown package URI, ...).
     """
     parser = Parser(plant)
     ConfigureParser(parser)
+    directives = _CheckedDirectives(parser, str(directives_file))
     path = _ResolveFile(parser, str(directives_file))
-    if not path.is_file():
-        raise ModelError(f"{directives_file}: model directives file not found")
     try:
-        directives = LoadModelDirectives(str(path))
         return ProcessModelDirectives(directives, plant, parser)
     except (RuntimeError, ValueError, OSError) as err:
-        message = _FirstLine(err)
-        if path.name not in message:
-            message = f"{path}: {message}"
-        error = ModelError(message)
-        error.drake_message = str(err)
-        raise error from None
+        raise _ModelErrorOf(err, path) from None
 
 
 def _DirectiveModels(directives_file: str) -> dict[str, str]:
     """Model instance name -> model file (URL or path) of every add_model directive."""
     parser = Parser(MultibodyPlant(0.0))
     ConfigureParser(parser)
+    directives = _CheckedDirectives(parser, str(directives_file))
     path = _ResolveFile(parser, str(directives_file))
-    if not path.is_file():
-        raise ModelError(f"{directives_file}: model directives file not found")
     try:
-        directives = FlattenModelDirectives(LoadModelDirectives(str(path)), parser.package_map())
+        directives = FlattenModelDirectives(directives, parser.package_map())
     except (RuntimeError, ValueError, OSError) as err:
         raise ModelError(f"{path}: {_FirstLine(err)}") from None
     return {d.add_model.name: d.add_model.file for d in directives.directives if d.add_model}
