@@ -17,20 +17,28 @@ the machine and, with ``--json FILE``, written as one JSON document. The keys:
 No figure is asserted anywhere: these machines are noisy (a figure taken while other jobs
 share the cores can be half of an idle machine's). ``--quick`` takes fewer repeats and
 shorter workloads (a smoke run, not a measurement).
+
+``--json FILE`` replaces only an earlier bench document (a JSON object holding
+:data:`BENCH_MARKER_KEYS`), never another file, and writes it atomically (a temporary file
+beside it, then ``os.replace``): an interrupted bench leaves the earlier document whole.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import json
+import os
 import pathlib
 import resource
 import sys
+import tempfile
 import time
 from collections.abc import Callable
 
 from avic_drake.benchmarking import machine_description
+from avic_drake.errors import ConfigError, OutputFolderError
 from avic_drake.run_folder import check_output_file
+from avic_drake.yaml_strict import read_bytes
 
 __all__ = ["BENCH_KEYS", "Measurement", "measurements", "run_bench"]
 
@@ -124,6 +132,48 @@ BENCH_KEYS = (
 )
 
 
+#: The top-level keys that mark a JSON document as one ``run_bench`` wrote.
+BENCH_MARKER_KEYS = ("machine", "quick", "figures")
+
+
+def check_json_target(path: pathlib.Path, option: str = "--json") -> pathlib.Path:
+    """The file a bench document for ``path`` is written to (a symbolic link's target);
+    OutputFolderError, before anything is measured, unless ``path`` can be written
+    (``check_output_file``) and is new or an earlier bench document."""
+    check_output_file(path, option)
+    target = pathlib.Path(os.path.realpath(path))
+    if not os.path.lexists(target):
+        return target
+    try:
+        document = json.loads(read_bytes(target, error=OutputFolderError, what="a JSON file"))
+    except OutputFolderError as e:
+        raise OutputFolderError(f"{option} {path}: {e}; bench replaces only its own") from None
+    except ValueError:
+        document = None
+    if not (isinstance(document, dict) and all(k in document for k in BENCH_MARKER_KEYS)):
+        raise OutputFolderError(
+            f"{option} {path}: the file exists and is not a bench JSON (a JSON object with "
+            f"{', '.join(BENCH_MARKER_KEYS)}); bench replaces only its own: choose a new file"
+        )
+    return target
+
+
+def write_json_atomically(path: pathlib.Path, document: dict) -> None:
+    """``document`` as ``path`` (indented JSON): written to a temporary file in the same
+    folder, then renamed over ``path``, so ``path`` is the old file or the new, never half."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    mode = path.stat().st_mode & 0o777 if path.exists() else 0o644
+    fd, temp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.tmp-")
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as file:
+            file.write(json.dumps(document, indent=2) + "\n")
+        os.chmod(temp, mode)
+        os.replace(temp, path)
+    except BaseException:
+        pathlib.Path(temp).unlink(missing_ok=True)
+        raise
+
+
 def peak_rss_mb() -> float:
     """Peak resident set size of this process plus its largest child [MiB] (Linux: KiB)."""
     own = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
@@ -140,17 +190,16 @@ def run_bench(
 ) -> dict:
     """Measures the figures (``only`` a subset of BENCH_KEYS), prints each as it comes,
     writes ``json_path`` if given (checked first: OutputFolderError, before anything is
-    measured, for a folder, a path under a file or an unwritable folder); returns the
+    measured, for a folder, a path under a file, an unwritable folder or an existing file
+    that is not an earlier bench document; :func:`check_json_target`); returns the
     document ``{"machine", "figures", ...}``."""
     out = sys.stdout if out is None else out
     if json_path is not None:  # before anything is measured
-        check_output_file(json_path, "--json")
+        check_json_target(json_path)
     chosen = measurements()
     if only:
         unknown = sorted(set(only) - set(BENCH_KEYS))
         if unknown:
-            from avic_drake.errors import ConfigError
-
             raise ConfigError(
                 f"--only: unknown key(s) {', '.join(unknown)} (known: {', '.join(BENCH_KEYS)})"
             )
@@ -184,7 +233,7 @@ def run_bench(
         "seconds_per_measurement": seconds,
     }
     if json_path is not None:
-        json_path.parent.mkdir(parents=True, exist_ok=True)
-        json_path.write_text(json.dumps(document, indent=2) + "\n", encoding="utf-8")
+        # Checked again: a file may have appeared there while the figures were measured.
+        write_json_atomically(check_json_target(json_path), document)
         print(f"wrote {json_path}", file=out)
     return document
