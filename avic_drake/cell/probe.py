@@ -18,7 +18,11 @@ largest valid force, F_max = min over joints of |limit - q0| / |dq/dF|: 90 N at
 trimming_cell's support_point_1 and 30 N at its softest, support_point_2 (451 N and 86 N on
 trimming_cell_flexible); within them F/δ stays within 1 % of the linear stiffness. A larger
 ``force`` raises :class:`ProbeForceError` (exit 2) naming the point,
-the joint, the angle and F_max, instead of printing a stiffness that means nothing.
+the joint, the angle and F_max, instead of printing a stiffness that means nothing. A force
+below ``MIN_PROBE_FORCE`` (1 µN) is refused too: δ is the difference of two positions about
+1 m from the origin, so it resolves no better than about 1e-16 m, and F/δ drifted from the
+linear stiffness by 2e-4 at 1e-12 N, 2.5 % at 1e-15 N and divided by zero below (δ = 0);
+at 1 µN it is within 1e-9.
 """
 
 from __future__ import annotations
@@ -40,9 +44,14 @@ from avic_drake.process.panel_plant import (
     support_stiffness,
 )
 
+#: The smallest probe force [N]: its deflection (0.2 nm at trimming_cell's stiffer support)
+#: is still six orders above the resolution of the kinematics (module docstring).
+MIN_PROBE_FORCE = 1e-6
+
 
 class ProbeForceError(ConfigError):
-    """The probe force takes a panel joint past its limit, where the static solve is void."""
+    """The probe force takes a panel joint past its limit, where the static solve is void,
+    or is too small to deflect the panel measurably."""
 
 
 def _check_within_limits(plant, workpiece, q0, dq_per_newton, force, point) -> None:
@@ -113,7 +122,13 @@ class PanelProbe:
 def ProbePanel(cell: TrimmingCell, force: float | None = None, modes: int = 3) -> PanelProbe:
     """Pushes each support point with ``force`` (default: the supervisor's hold force);
     ProbeForceError if it takes a panel joint past its limit (module docstring)."""
+    field = "supervisor.hold_force" if force is None else "--force"
     force = cell.supervisor.hold_force if force is None else force
+    if not force >= MIN_PROBE_FORCE:
+        raise ProbeForceError(
+            f"{field} {force:g} N is below the smallest probe force, {MIN_PROBE_FORCE:g} N: "
+            "the panel's deflection would be lost in rounding (F/δ meaningless)"
+        )
     plant = MultibodyPlant(time_step=0.0)
     LoadCellModels(plant, cell.directives)
     plant.Finalize()
@@ -153,6 +168,11 @@ def ProbePanel(cell: TrimmingCell, force: float | None = None, modes: int = 3) -
             n_W @ (frame.CalcPoseInWorld(context).translation() - X_WS0.translation())
         )
         plant.SetPositions(context, q0)
+        if not (np.isfinite(deflection) and deflection > 0.0):
+            raise ProbeForceError(
+                f"{field} {force:g} N at {name} deflects the panel by {deflection:g} m, "
+                "too little to measure its stiffness: give a larger force"
+            )
         supports.append(
             SupportProbe(
                 support_point=name,
