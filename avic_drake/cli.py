@@ -1,20 +1,44 @@
 """Command line: ``avic-drake run NAME_OR_PATH [--output DIR] [--set KEY=VALUE ...]``,
 ``avic-drake check NAME_OR_PATH [--set KEY=VALUE ...]``, ``avic-drake probe [NAME]``,
-``avic-drake list``, ``avic-drake sweep SPEC.yaml`` and ``avic-drake compare [MATRIX]``."""
+``avic-drake list``, ``avic-drake sweep SPEC.yaml`` and ``avic-drake compare [MATRIX]``.
 
-import argparse
+This module imports little at its top (errors, run_guard: about 12 ms); argparse, pydrake,
+numpy and the scenario code (about 0.8 s) are imported under ``run_guarded``, the heavy ones
+with Ctrl-C held back until they are done (:data:`COMMAND_MODULES`,
+``run_guard.interrupts_deferred``), so a Ctrl-C after the interpreter has started ends
+with exit 130 and one line, not a traceback of the imports.
+"""
+
+from __future__ import annotations
+
 import contextlib
+import importlib
 import os
 import pathlib
 import sys
 from collections.abc import Iterator
+from typing import TYPE_CHECKING
 
 from avic_drake.errors import ConfigError
-from avic_drake.executor import Executor, make_executor
-from avic_drake.run_folder import FolderKind, RunFolder, check_output_folder
-from avic_drake.run_guard import SimulationClock, run_guarded
-from avic_drake.scenario import ScenarioError, apply_overrides, builtin_scenarios, load_scenario
-from avic_drake.validation import check_positive, check_range
+from avic_drake.run_guard import SimulationClock, interrupts_deferred, run_guarded
+
+if TYPE_CHECKING:
+    import argparse
+
+    from avic_drake.executor import Executor
+    from avic_drake.run_folder import FolderKind, RunFolder
+
+#: The heavy modules each command imports (pydrake, numpy, matplotlib behind them), imported
+#: first with Ctrl-C held back.
+COMMAND_MODULES = {
+    "run": ("avic_drake.scenario", "avic_drake.simulation", "avic_drake.outputs"),
+    "check": ("avic_drake.scenario", "avic_drake.control.sampled_stability"),
+    "probe": ("avic_drake.scenario", "avic_drake.cell.probe"),
+    "list": ("avic_drake.scenario",),
+    "sweep": ("avic_drake.executor", "avic_drake.sweep_spec", "avic_drake.plotting_sweep"),
+    "compare": ("avic_drake.executor", "avic_drake.comparison", "avic_drake.comparison_report"),
+    "bench": ("avic_drake.bench",),
+}
 
 #: Errors that are the user's input, reported in one line with exit code 2: every
 #: configuration error of the package derives from ConfigError.
@@ -22,6 +46,8 @@ USER_ERRORS = (ConfigError,)
 
 
 def _parser() -> argparse.ArgumentParser:
+    import argparse
+
     parser = argparse.ArgumentParser(
         prog="avic-drake",
         description="Adaptive variable impedance control (Fuzzy-PI) for a trimming cell.",
@@ -60,8 +86,8 @@ def _parser() -> argparse.ArgumentParser:
         default=None,
         help=(
             "push force at each support point [N] (default: the supervisor's hold force); "
-            "at most what keeps every panel joint within its limits (trimming_cell: 90 N "
-            "at support_point_1, 30 N at support_point_2), else exit 2"
+            "at least 1e-6 N and at most what keeps every panel joint within its limits "
+            "(trimming_cell: 90 N at support_point_1, 30 N at support_point_2), else exit 2"
         ),
     )
     check = commands.add_parser(
@@ -93,6 +119,7 @@ def check(
     ScenarioError as ``run`` would at load.
     """
     from avic_drake.control.sampled_stability import MIN_DECAY_RATE, format_margins
+    from avic_drake.scenario import apply_overrides, load_scenario
 
     name, loaded = load_scenario(scenario, check_stability=False)
     if sets or override_yaml:
@@ -215,6 +242,9 @@ def _fan_out_into(
     """The executor and the output folder of ``sweep`` and ``compare``: the folder checked
     (``kind``'s rules, as ``run`` checks its own) before the options and any Dask scheduler,
     both before anything runs; the caller commits the folder when every file is written."""
+    from avic_drake.executor import make_executor
+    from avic_drake.run_folder import RunFolder, check_output_folder
+
     check_output_folder(output, kind)
     with (
         make_executor(workers=workers, dask=dask, run_function=_run_function(engine)) as executor,
@@ -328,7 +358,10 @@ def run(
     is ``--set duration=X``.
     """
     from avic_drake.outputs import format_metrics_table, write_outputs
+    from avic_drake.run_folder import RunFolder
+    from avic_drake.scenario import ScenarioError, apply_overrides, load_scenario
     from avic_drake.simulation import run_scenario
+    from avic_drake.validation import check_range
 
     name, loaded = load_scenario(scenario)
     if duration is not None:
@@ -367,22 +400,30 @@ def probe(scenario: str, *, force: float | None = None) -> None:
     """Prints the panel's support stiffness and first modal frequencies (avic_drake.cell.probe)."""
     from avic_drake.cell.config import TrimmingCell
     from avic_drake.cell.probe import ProbePanel
+    from avic_drake.scenario import ScenarioError, load_scenario
+    from avic_drake.validation import check_positive
 
     name, loaded = load_scenario(scenario)
     if not isinstance(loaded.environment, TrimmingCell):
         raise ScenarioError(f"probe: {name} has no TrimmingCell environment (no panel to probe)")
     if force is not None:
         check_positive(force, "--force", unit="N", error=ScenarioError)
+    probed = ProbePanel(loaded.environment, force=force)  # a refused force prints nothing
     print(f"{name}: {loaded.description}")
-    print(ProbePanel(loaded.environment, force=force).format())
+    print(probed.format())
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``avic-drake`` console script."""
-    args = _parser().parse_args(argv)
     clock = SimulationClock()
 
     def body() -> None:
+        # Parsed inside run_guarded too: a Ctrl-C anywhere is one line and exit 130
+        # (argparse's own usage errors still exit 2 with its usage line).
+        args = _parser().parse_args(argv)
+        with interrupts_deferred():
+            for module in COMMAND_MODULES.get(args.command, ()):
+                importlib.import_module(module)
         if args.command == "probe":
             probe(args.scenario, force=args.force)
         elif args.command == "sweep":
@@ -410,6 +451,8 @@ def main(argv: list[str] | None = None) -> int:
                 seed=args.seed,
             )
         elif args.command == "list":
+            from avic_drake.scenario import builtin_scenarios, load_scenario
+
             scenarios = builtin_scenarios()
             width = max(map(len, scenarios))
             for name, path in scenarios.items():

@@ -11,10 +11,18 @@ simulator to (``clock.attach(simulator, controller)``), so it is read from the s
 context at the moment of the interrupt: Drake's ``AdvanceTo`` returns control to Python
 in every Python system's callback, where the KeyboardInterrupt is raised, and the
 context keeps the time of the last completed step.
+
+While pydrake's extension modules are imported, Ctrl-C is held back
+(:func:`interrupts_deferred`) and raised when the imports are done: pybind11 would turn a
+KeyboardInterrupt raised inside a module's initialisation into ``ImportError:
+initialization failed``, beside a ``Could not initialize pydrake`` log line.
 """
 
+import contextlib
+import signal
 import sys
-from collections.abc import Callable
+import threading
+from collections.abc import Callable, Iterator
 from typing import TextIO
 
 from avic_drake.errors import (
@@ -51,6 +59,28 @@ def interrupted_message(clock: SimulationClock | None) -> str:
     time = clock.time if clock is not None else 0.0
     who = f" ({clock.controller})" if clock is not None and clock.controller else ""
     return f"interrupted at t = {time:.3f} s{who}, nothing written"
+
+
+@contextlib.contextmanager
+def interrupts_deferred() -> Iterator[None]:
+    """Hold SIGINT back while the block runs, then raise KeyboardInterrupt if one came.
+
+    A Python-level handler that only notes the signal (a signal mask would not do: numpy's
+    BLAS threads would take the signal). Outside the main thread, or when SIGINT has a
+    handler other than Python's default, the block runs as it is.
+    """
+    main = threading.current_thread() is threading.main_thread()
+    if not main or signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+        yield
+        return
+    received: list[int] = []
+    signal.signal(signal.SIGINT, lambda signum, frame: received.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    if received:
+        raise KeyboardInterrupt
 
 
 def run_guarded(
