@@ -3,8 +3,6 @@
 - bad input (any :class:`~avic_drake.errors.ConfigError`): ``avic-drake: error: ...``, exit 2;
 - a diverged run (:class:`~avic_drake.errors.DivergenceError`): ``avic-drake: diverged: ...``,
   exit 3;
-- arithmetic overflow (ArithmeticError) from a value the field rules let through:
-  ``avic-drake: error: numerical OverflowError (...) in module.function: ...``, exit 2;
 - Ctrl-C (KeyboardInterrupt): ``avic-drake: interrupted at t = 1.234 s (AVIC), nothing
   written``, exit 130.
 
@@ -105,28 +103,7 @@ def run_guarded(
     except ConfigError as e:
         print(f"{program}: error: {_one_line(str(e))}", file=stream)
         return EXIT_BAD_INPUT
-    except ArithmeticError as e:
-        # Overflow, division by zero: only a value far outside any physical range that the
-        # field rules let through gets here (1e300 N of desired force, 5e-324 s).
-        where = _innermost(e.__traceback__)
-        print(
-            f"{program}: error: numerical {type(e).__name__} ({_one_line(str(e))}) in {where}: "
-            "a parameter is far outside any physical range; nothing written",
-            file=stream,
-        )
-        return EXIT_BAD_INPUT
     return EXIT_OK
-
-
-def _innermost(traceback) -> str:
-    """``module.function`` of the innermost frame of ``traceback``."""
-    frame = None
-    while traceback is not None:
-        frame, traceback = traceback.tb_frame, traceback.tb_next
-    if frame is None:
-        return "the run"
-    module = frame.f_globals.get("__name__", "?")
-    return f"{module}.{frame.f_code.co_name}"
 
 
 def _one_line(text: str) -> str:

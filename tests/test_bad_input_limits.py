@@ -172,13 +172,14 @@ controllers:
         ("controllers[1].robust.damping_ratio_limit=5e-324", "AVIC: the sampled-loop check"),
         ("controllers[3].impedance.stiffness=1e300", "Seraji1997: the sampled-loop check"),
         ("controllers[3].impedance.mass=5e-324", "Seraji1997: the sampled-loop check"),
-        ("controllers[3].stiffness_std=1e200", "numerical OverflowError"),
-        ("controllers[1].estimator.relative_excitation=1e300", "numerical OverflowError"),
+        ("controllers[3].stiffness_std=1e200", "stiffness_std must be finite and in (0, 1e+09]"),
+        ("controllers[1].estimator.relative_excitation=1e300", "must be in [0, 1]"),
     ],
 )
 def test_absurd_magnitudes_end_in_one_line_not_a_traceback(tmp_path, capsys, assignment, needle):
     """Each gave a traceback (exit 1), some after a RuntimeWarning; now exit 2 and only the
-    error line on stderr."""
+    error line on stderr. (A bug's own ArithmeticError still surfaces as a traceback:
+    test_errors.py::test_a_bug_is_not_swallowed; the fields that overflowed are bounded.)"""
     path = tmp_path / "all.yaml"
     path.write_text(_ALL_FIVE)
     argv = ["run", str(path), "--set", assignment, "--output", str(tmp_path / "out")]

@@ -81,8 +81,12 @@ class SerajiIndirectAdaptive:
             {
                 "forgetting": Rule(lo=0.0, hi=1.0, lo_open=True),
                 "initial_stiffness": Rule(lo=0.0, lo_open=True, unit="N/m"),
-                "stiffness_std": Rule(lo=0.0, lo_open=True, unit="N/m"),
-                "force_std": Rule(lo=0.0, lo_open=True, unit="N"),
+                "stiffness_std": Rule(
+                    lo=0.0, lo_open=True, hi=1e9, unit="N/m", why="its square is the RLS prior"
+                ),
+                "force_std": Rule(
+                    lo=0.0, lo_open=True, hi=1e6, unit="N", why="its square is the RLS prior"
+                ),
                 "contact_threshold": Rule(lo=0.0, lo_open=True, unit="N"),
                 "minimum_stiffness": Rule(lo=0.0, lo_open=True, unit="N/m"),
             },

@@ -258,10 +258,14 @@ class StiffnessEstimatorParams:
                 raise ControllerConfigError(
                     f"{prefix}.{name} must be a finite number > 0, got {value}"
                 )
+        if not (math.isfinite(self.relative_excitation) and 0 <= self.relative_excitation <= 1):
+            raise ControllerConfigError(
+                f"{prefix}.relative_excitation must be in [0, 1] (a fraction of |y|), "
+                f"got {self.relative_excitation}"
+            )
         for name in (
             "contact_force",
             "excitation",
-            "relative_excitation",
             "upper_bound_margin",
             "upper_bound_warmup",
             "identified_tolerance",
