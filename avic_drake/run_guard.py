@@ -70,7 +70,8 @@ def interrupts_deferred() -> Iterator[None]:
     handler other than Python's default, the block runs as it is.
     """
     main = threading.current_thread() is threading.main_thread()
-    if not main or signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+    current = signal.getsignal(signal.SIGINT) if main else None
+    if not main or not _interrupts_ours(current):
         yield
         return
     received: list[int] = []
@@ -78,9 +79,14 @@ def interrupts_deferred() -> Iterator[None]:
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, signal.default_int_handler)
+        signal.signal(signal.SIGINT, current)
     if received:
         raise KeyboardInterrupt
+
+
+def _interrupts_ours(handler: object) -> bool:
+    """Python's default SIGINT handler, or run_guarded's (which only also notes it)."""
+    return handler is signal.default_int_handler or getattr(handler, "_avic_guard", False)
 
 
 def run_guarded(
@@ -92,6 +98,21 @@ def run_guarded(
 ) -> int:
     """Call ``body``; return the exit code, printing one line for each way it can fail."""
     stream = sys.stderr if stream is None else stream
+    # Ctrl-C raises KeyboardInterrupt as usual, and is also noted: inside a pybind call the
+    # interrupt can surface as another exception (a TypeError from set_value seen 1.5 s
+    # into a run), which is then reported as the interrupt it was.
+    received: list[int] = []
+
+    def note_interrupt(signum, frame):
+        received.append(signum)
+        raise KeyboardInterrupt
+
+    note_interrupt._avic_guard = True  # type: ignore[attr-defined]
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.getsignal(signal.SIGINT) if main else None
+    guard = main and previous is signal.default_int_handler
+    if guard:
+        signal.signal(signal.SIGINT, note_interrupt)
     try:
         body()
     except KeyboardInterrupt:
@@ -103,6 +124,14 @@ def run_guarded(
     except ConfigError as e:
         print(f"{program}: error: {_one_line(str(e))}", file=stream)
         return EXIT_BAD_INPUT
+    except Exception:
+        if received:
+            print(f"{program}: {interrupted_message(clock)}", file=stream)
+            return EXIT_INTERRUPTED
+        raise
+    finally:
+        if guard:
+            signal.signal(signal.SIGINT, previous)
     return EXIT_OK
 
 

@@ -161,3 +161,21 @@ def test_a_bug_is_not_swallowed():
 
 def test_interrupted_message_without_a_run():
     assert interrupted_message(None) == "interrupted at t = 0.000 s, nothing written"
+
+
+def test_an_interrupt_that_surfaces_as_another_exception_is_reported_as_the_interrupt():
+    """Inside a pybind call a Ctrl-C can come out as a TypeError (seen 1.5 s into a run);
+    run_guarded notes the signal, so that run ends as interrupted, exit 130, one line."""
+    import os
+    import signal
+
+    def interrupted_bug():
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+        except KeyboardInterrupt:
+            raise TypeError("set_value(): incompatible function arguments") from None
+
+    stream = io.StringIO()
+    assert run_guarded(interrupted_bug, stream=stream) == 130
+    assert stream.getvalue().strip() == "avic-drake: interrupted at t = 0.000 s, nothing written"
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
