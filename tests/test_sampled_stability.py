@@ -562,8 +562,8 @@ def test_check_agrees_with_simulation_on_a_gain_stiffness_period_grid() -> None:
         np.testing.assert_allclose(updates, drake_measured, rtol=0, atol=1e-9 * scale)
 
 
-def _late_force(config, stiffness: float, sensor: SensorParams, duration: float = 4.0):
-    """True contact force over the last second of a Drake run from zero force, f_d = 5 N."""
+def _drake_force(config, stiffness: float, sensor: SensorParams, duration: float):
+    """(time, true contact force) of a Drake run from zero force, f_d = 5 N."""
     from avic_drake.scenario import Scenario
     from avic_drake.simulation import simulate_controller
 
@@ -573,7 +573,12 @@ def _late_force(config, stiffness: float, sensor: SensorParams, duration: float 
     )
     scenario = Scenario(duration=duration, environment=environment, sensor=sensor)
     run = simulate_controller(scenario, config)
-    time, force = run.columns["time"], run.columns["contact_force"]
+    return run.columns["time"], run.columns["contact_force"]
+
+
+def _late_force(config, stiffness: float, sensor: SensorParams, duration: float = 4.0):
+    """True contact force over the last second of a Drake run from zero force, f_d = 5 N."""
+    time, force = _drake_force(config, stiffness, sensor, duration)
     return force[time >= duration - 1.0]
 
 
@@ -661,16 +666,7 @@ def test_ringing_floor_agrees_with_drake_runs_of_the_baselines() -> None:
 
 def _tail_deviation(config, stiffness: float, sensor: SensorParams, duration: float) -> float:
     """max |f - f_d| / f_d over the last 20 % of a Drake run from zero force, f_d = 5 N."""
-    from avic_drake.scenario import Scenario
-    from avic_drake.simulation import simulate_controller
-
-    environment = ReducedEnvironment(
-        stiffness=Schedule(times=[0.0], values=[stiffness]),
-        desired_force=Schedule(times=[0.0], values=[5.0]),
-    )
-    scenario = Scenario(duration=duration, environment=environment, sensor=sensor)
-    run = simulate_controller(scenario, config)
-    time, force = run.columns["time"], run.columns["contact_force"]
+    time, force = _drake_force(config, stiffness, sensor, duration)
     return float(np.abs(force[time >= 0.8 * duration] - 5.0).max() / 5.0)
 
 
