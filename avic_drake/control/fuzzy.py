@@ -182,7 +182,8 @@ def load_rule_table(path: str | os.PathLike | None = None) -> np.ndarray:
     p = default_rule_file() if path is None or str(path) == "" else pathlib.Path(path)
     # Read every time (a file edited between two loads is seen), parsed once per text: a
     # sweep validates every variant, each building the fuzzy controller, and the parse
-    # cost ~13 ms a time (1204 loads: 15.7 s of a 33 s sweep of 400 variants).
+    # cost ~13 ms a time under cProfile (1204 loads in a 400-variant sweep; the sweep took 12.5 s
+    # before, 8.6 s after, unprofiled).
     text = read_text(p, error=FuzzyConfigError)
     return _parse_rule_table(str(p), text).copy()
 
