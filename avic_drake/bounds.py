@@ -30,6 +30,17 @@ costs behind them (this 2-core machine):
   the reduced plant's diagram at SECONDS_PER_STEP, minutes batched). The run count is
   checked from the spec's sizes before any variant is built (``count: 1e9`` never becomes an
   array), the steps once every variant's duration and period are known.
+- **Times and forces** of the inputs: no run lasts longer than ``MAX_RUN_TIME`` (2e4 s:
+  MAX_CONTROL_STEPS at the largest control period of either plant, 0.01 s), so a schedule's
+  breakpoints and the cell's milling times are at most that; breakpoints are at least
+  ``MIN_SCHEDULE_SPACING`` (1e-6 s, a thousandth of the 1 kHz period) apart, so the
+  zero-order-hold trajectory Drake samples (``systems/schedule_source.py``) keeps them in
+  order; every force input (f_d, the cell's hold force and limits, panel pushes) is at most
+  ``MAX_FORCE`` (1e5 N, ten tonnes-force: no supported panel survives it) in magnitude, so no
+  product of forces and velocities overflows a float mid-run.
+- **Long runs** start with a note on stderr (``avic-drake: note: ...``) giving the
+  estimated wall time and log size when the estimate exceeds ``LONG_RUN_NOTE_SECONDS``
+  (10 minutes): the largest cell run is about 55 minutes per controller.
 """
 
 import dataclasses
@@ -47,6 +58,19 @@ MAX_CENTROID_RESOLUTION = 10_001
 MAX_TOTAL_RUNS = 100_000
 #: Control steps of one sweep or comparison, all its runs together.
 MAX_TOTAL_STEPS = 200_000_000
+
+#: Largest control period of either plant [s] (ReducedEnvironment and TrimmingCell: (0, 0.01]).
+MAX_CONTROL_PERIOD = 0.01
+#: Longest run of any scenario [s]: MAX_CONTROL_STEPS at MAX_CONTROL_PERIOD.
+MAX_RUN_TIME = MAX_CONTROL_STEPS * MAX_CONTROL_PERIOD
+#: Least spacing of two consecutive schedule breakpoints [s].
+MIN_SCHEDULE_SPACING = 1e-6
+#: Largest magnitude of any force input [N] (desired force, hold force, limits, pushes).
+MAX_FORCE = 1e5
+#: Why, in a message on MAX_FORCE.
+FORCE_WHY = "the largest force input; avic_drake.bounds"
+#: Estimated wall time above which ``avic-drake run`` notes the cost before it starts [s].
+LONG_RUN_NOTE_SECONDS = 600.0
 
 #: Measured wall time per control step [s] (see the module docstring).
 SECONDS_PER_STEP = {"reduced": 1.25e-4, "cell": 1.6e-3}
@@ -69,6 +93,16 @@ class RunCost:
             f"{_duration_text(self.wall_time)} and {_bytes_text(self.log_bytes)} of log "
             "per controller"
         )
+
+
+def long_run_note(cost: RunCost) -> str | None:
+    """A line on a run whose estimated wall time exceeds LONG_RUN_NOTE_SECONDS, else None."""
+    if not cost.wall_time > LONG_RUN_NOTE_SECONDS:
+        return None
+    return (
+        f"a long run: {cost.describe()} (estimated; more than "
+        f"{_duration_text(LONG_RUN_NOTE_SECONDS)}); Ctrl-C stops it, writing nothing"
+    )
 
 
 def _duration_text(seconds: float) -> str:

@@ -9,11 +9,12 @@ import pathlib
 import sys
 from collections.abc import Iterator
 
+from avic_drake.bounds import long_run_note
 from avic_drake.errors import ConfigError
 from avic_drake.executor import Executor, make_executor
 from avic_drake.run_folder import FolderKind, RunFolder, check_output_folder
 from avic_drake.run_guard import SimulationClock, run_guarded
-from avic_drake.scenario import ScenarioError, apply_overrides, builtin_scenarios, load_scenario
+from avic_drake.scenario import ScenarioError, builtin_scenarios, load_scenario
 from avic_drake.validation import check_positive, check_range
 
 #: Errors that are the user's input, reported in one line with exit code 2: every
@@ -94,11 +95,9 @@ def check(
     """
     from avic_drake.control.sampled_stability import MIN_DECAY_RATE, format_margins
 
-    name, loaded = load_scenario(scenario, check_stability=False)
-    if sets or override_yaml:
-        loaded = apply_overrides(
-            loaded, sets=sets or [], yaml_texts=override_yaml or [], check_stability=False
-        )
+    name, loaded = load_scenario(
+        scenario, check_stability=False, sets=sets or [], yaml_texts=override_yaml or []
+    )
     margins = loaded.stability_margins()
     print(f"{name}: {loaded.description}")
     print(format_margins(margins))
@@ -330,15 +329,15 @@ def run(
     from avic_drake.outputs import format_metrics_table, write_outputs
     from avic_drake.simulation import run_scenario
 
-    name, loaded = load_scenario(scenario)
-    if duration is not None:
-        check_range(duration, "--duration", 0.0, lo_open=True, unit="s", error=ScenarioError)
     sets = list(sets or [])
     if duration is not None:
+        check_range(duration, "--duration", 0.0, lo_open=True, unit="s", error=ScenarioError)
         sets.insert(0, f"duration={duration!r}")
-    if sets or override_yaml:
-        loaded = apply_overrides(loaded, sets=sets, yaml_texts=override_yaml or [])
-    for note in loaded.notes():
+    # The overrides apply before the scenario is validated: the cost checked is the run's.
+    name, loaded = load_scenario(scenario, sets=sets, yaml_texts=override_yaml or [])
+    notes = loaded.notes()
+    long_run = long_run_note(loaded.run_cost())
+    for note in [*notes, long_run] if long_run else notes:
         print(f"avic-drake: note: {note}", file=sys.stderr)
     output = output or pathlib.Path("runs") / name
     # The folder is checked and locked before anything is simulated; its files appear

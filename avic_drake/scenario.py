@@ -19,7 +19,7 @@ from collections.abc import Callable
 import numpy as np
 from pydrake.common.yaml import yaml_load_typed
 
-from avic_drake.bounds import check_delay_samples, check_run_cost
+from avic_drake.bounds import RunCost, check_delay_samples, check_run_cost, estimate_run_cost
 from avic_drake.cell.config import TrimmingCell
 from avic_drake.control.baseline_loops import seraji_memory_line, seraji_servo_note
 from avic_drake.control.config import (
@@ -105,6 +105,19 @@ class Scenario:
             )
         return margins
 
+    @property
+    def _plant_kind(self) -> str:
+        return "cell" if self.environment.has_geometry else "reduced"
+
+    def run_cost(self) -> RunCost:
+        """The estimated cost of running every controller (``bounds.estimate_run_cost``)."""
+        return estimate_run_cost(
+            self.duration,
+            self.environment.control_period,
+            controllers=len(self.controllers),
+            plant=self._plant_kind,
+        )
+
     def _checked_stiffnesses(self) -> tuple[tuple[float, float] | None, tuple[float, ...]]:
         """(range or None, exact k_e values) the check covers, as hashable tuples."""
         stiffness_range, stiffnesses = self.environment.stability_stiffnesses()
@@ -181,10 +194,7 @@ class Scenario:
             raise ScenarioError("controllers: at least one controller is needed")
         period = self.environment.control_period
         check_run_cost(
-            self.duration,
-            period,
-            controllers=len(self.controllers),
-            plant="cell" if self.environment.has_geometry else "reduced",
+            self.duration, period, controllers=len(self.controllers), plant=self._plant_kind
         )
         check_delay_samples(self.sensor.delay, period)
         names = [c.name for c in self.controllers]
@@ -246,11 +256,19 @@ def resolve_scenario(name_or_path: str) -> pathlib.Path:
     )
 
 
-def load_scenario(name_or_path: str, *, check_stability: bool = True) -> tuple[str, Scenario]:
+def load_scenario(
+    name_or_path: str,
+    *,
+    check_stability: bool = True,
+    sets: typing.Sequence[str] = (),
+    yaml_texts: typing.Sequence[str] = (),
+) -> tuple[str, Scenario]:
     """Loads, type-checks and validates a scenario; returns (name, scenario).
 
     ``check_stability=False`` skips only the sampled-loop check (``avic-drake check`` runs
-    it itself, to print the table of a failing scenario too).
+    it itself, to print the table of a failing scenario too). ``sets`` and ``yaml_texts``
+    (see :func:`apply_overrides`) apply before the scenario is validated, so what is checked
+    (its cost, e.g. a file's long duration shortened by ``--duration``) is what runs.
     """
     path = resolve_scenario(name_or_path)
     # Strict (yaml_strict): UTF-8, no duplicate keys, every value of its field's YAML type,
@@ -265,11 +283,25 @@ def load_scenario(name_or_path: str, *, check_stability: bool = True) -> tuple[s
         ):
             # A rule file is named relative to the scenario file that uses it.
             fuzzy.rule_file = str(path.parent / fuzzy.rule_file)
+    loaded = scenario
+    if sets or yaml_texts:
+        scenario = apply_overrides(scenario, sets=sets, yaml_texts=yaml_texts, validate=False)
     try:
         scenario.validate(check_stability=check_stability)
     except ScenarioError as e:
+        if scenario is not loaded and not _refuses(loaded, str(e), check_stability):
+            raise  # an override's value: the message names the field, not the file
         raise ScenarioError(f"{path}: {e}") from None
     return path.stem, scenario
+
+
+def _refuses(scenario: Scenario, message: str, check_stability: bool) -> bool:
+    """Whether ``scenario`` alone (the file, before its overrides) fails with ``message``."""
+    try:
+        scenario.validate(check_stability=check_stability)
+    except ScenarioError as e:
+        return str(e) == message
+    return False
 
 
 def _parse_path(path: str) -> list[str | int]:
@@ -360,11 +392,13 @@ def apply_overrides(
     sets: typing.Sequence[str] = (),
     yaml_texts: typing.Sequence[str] = (),
     check_stability: bool = True,
+    validate: bool = True,
 ) -> Scenario:
     """``scenario`` with each YAML text merged over it (``yaml_load_typed`` with the loaded
     scenario as defaults; lists are replaced whole), then each ``path=value`` assignment
     (``controllers[1].switch.threshold=0.5``), revalidated (``check_stability`` as in
-    :func:`load_scenario`). ScenarioError naming the key if a path or value does not fit."""
+    :func:`load_scenario`; not at all without ``validate``, for a caller that validates).
+    ScenarioError naming the key if a path or value does not fit."""
     for text in yaml_texts:
         raw = parse(text, "--override-yaml", error=ScenarioError)
         if not isinstance(raw, dict):
@@ -380,5 +414,6 @@ def apply_overrides(
             raise ScenarioError(f"--override-yaml: {detail}") from None
     for assignment in sets:
         scenario = _set_one(scenario, assignment)
-    scenario.validate(check_stability=check_stability)
+    if validate:
+        scenario.validate(check_stability=check_stability)
     return scenario

@@ -3,11 +3,16 @@
 import bisect
 import dataclasses
 
+from avic_drake.bounds import MAX_RUN_TIME, MIN_SCHEDULE_SPACING
 from avic_drake.errors import ConfigError
-from avic_drake.validation import check_finite
+from avic_drake.validation import Rule, check_finite
 
 #: Times within this of a breakpoint count as at it (float event times).
 TIME_TOLERANCE = 1e-9
+
+
+#: A breakpoint's rule: within the longest run (avic_drake.bounds.MAX_RUN_TIME).
+_TIME = Rule(lo=0.0, hi=MAX_RUN_TIME, unit="s", why="the longest run; avic_drake.bounds")
 
 
 class ScheduleError(ConfigError):
@@ -18,13 +23,24 @@ class ScheduleError(ConfigError):
 class Schedule:
     """A piecewise-constant signal: ``values[i]`` holds from ``times[i]`` on."""
 
-    # Breakpoints [s]: strictly increasing, the first one 0.
+    # Breakpoints [s]: the first one 0, each at least MIN_SCHEDULE_SPACING (1e-6 s) after the
+    # one before, none after MAX_RUN_TIME (2e4 s, the longest run; avic_drake.bounds).
     times: list[float] = dataclasses.field(default_factory=lambda: [0.0])
     # The value from each breakpoint on (unit of the signal); one per time.
     values: list[float] = dataclasses.field(default_factory=lambda: [0.0])
 
-    def validate(self, name: str, *, minimum: float | None = None, strict: bool = False) -> None:
-        """Raise ScheduleError naming ``name`` if the schedule is malformed or out of range."""
+    def validate(
+        self,
+        name: str,
+        *,
+        minimum: float | None = None,
+        strict: bool = False,
+        maximum: float | None = None,
+        unit: str = "",
+        why: str = "",
+    ) -> None:
+        """Raise ScheduleError naming ``name`` if the schedule is malformed or out of range
+        (every value above ``minimum``, or at it unless ``strict``, and at most ``maximum``)."""
         if len(self.times) == 0 or len(self.times) != len(self.values):
             raise ScheduleError(
                 f"{name}: times and values must be non-empty and of equal length "
@@ -36,12 +52,24 @@ class Schedule:
             if not later > earlier:
                 raise ScheduleError(f"{name}.times must be strictly increasing, got {self.times}")
         for index, time in enumerate(self.times):
-            check_finite(time, f"{name}.times[{index}]", unit="s", error=ScheduleError)
+            _TIME.check(time, f"{name}.times[{index}]", error=ScheduleError)
+        for index, (earlier, later) in enumerate(zip(self.times, self.times[1:], strict=False)):
+            if not later - earlier >= MIN_SCHEDULE_SPACING * (1.0 - 1e-9):
+                raise ScheduleError(
+                    f"{name}.times[{index + 1}] must be at least {MIN_SCHEDULE_SPACING:g} s after "
+                    f"times[{index}] = {earlier!r} (breakpoints of a sampled schedule), "
+                    f"got {later!r}"
+                )
         for index, value in enumerate(self.values):
             check_finite(value, f"{name}.values[{index}]", error=ScheduleError)
             if minimum is not None and (value <= minimum if strict else value < minimum):
                 rule = ">" if strict else ">="
                 raise ScheduleError(f"{name}.values must be {rule} {minimum}, got {value}")
+            if maximum is not None and not value <= maximum:
+                raise ScheduleError(
+                    f"{name}.values[{index}] must be <= {maximum:g}{f' [{unit}]' if unit else ''}"
+                    f"{f' ({why})' if why else ''}, got {value!r}"
+                )
 
     def value_at(self, time: float) -> float:
         """The value in force at ``time`` (right-continuous)."""

@@ -39,10 +39,11 @@ import math
 
 import numpy as np
 
+from avic_drake.bounds import MAX_RUN_TIME
 from avic_drake.errors import ConfigError
 from avic_drake.process.helix_milling import HelixCut
 from avic_drake.process.material import PC_ABS, CuttingCoefficients, Material
-from avic_drake.validation import NONNEGATIVE, POSITIVE, Rule, check_fields, check_int
+from avic_drake.validation import Rule, check_fields, check_int
 
 
 class MillingConfigError(ConfigError):
@@ -66,6 +67,41 @@ MAX_SAMPLES_PER_PERIOD = 1000
 #: at 12345.6 rpm, 0.3-0.5 s to build at the default, 9-12 s at this bound on 2 loaded
 #: cores), so this keeps the load within seconds, never minutes.
 MAX_EVALUATIONS_PER_PERIOD = 20_000
+#: Spindle speeds [rpm]: from a slow manual mill to a high-speed spindle.
+MIN_SPINDLE_SPEED = 100.0
+MAX_SPINDLE_SPEED = 60_000.0
+#: Feed per tooth [mm]: 1 um (micro-milling) to 10 mm (a roughing cutter far past its rating).
+MIN_FEED_PER_TOOTH = 1e-3
+MAX_FEED_PER_TOOTH = 10.0
+#: Largest tool diameter and axial depth of cut [mm].
+MAX_CUTTER_SIZE = 100.0
+#: Shortest move of the milling robot from HOME to trim_start (and back) [s].
+MIN_APPROACH_DURATION = 0.1
+
+#: Physical ranges of the cut (the spindle and feed of real trimming, the times within the
+#: longest run, avic_drake.bounds.MAX_RUN_TIME): a value outside is a typo, and the trim path's
+#: times (start_time + path length / feed speed) and the force table stay representable.
+_PHYSICAL_RANGES = {
+    "spindle_speed": Rule(
+        lo=MIN_SPINDLE_SPEED, hi=MAX_SPINDLE_SPEED, unit="rpm", why="a milling spindle's range"
+    ),
+    "feed_per_tooth": Rule(
+        lo=MIN_FEED_PER_TOOTH, hi=MAX_FEED_PER_TOOTH, unit="mm", why="1 um to 10 mm per tooth"
+    ),
+    "axial_depth": Rule(lo=0.0, hi=MAX_CUTTER_SIZE, lo_open=True, unit="mm"),
+    "tool_diameter": Rule(lo=0.0, hi=MAX_CUTTER_SIZE, lo_open=True, unit="mm"),
+    "start_time": Rule(lo=0.0, hi=MAX_RUN_TIME, unit="s", why="the longest run; avic_drake.bounds"),
+    "approach_duration": Rule(
+        lo=MIN_APPROACH_DURATION,
+        hi=MAX_RUN_TIME,
+        unit="s",
+        why="the milling robot's move from HOME; at most the longest run",
+    ),
+}
+#: Cutting coefficients K_tc, K_rc, K_ac [N/mm²] (hardened steel is ~3000) and edge
+#: coefficients K_te, K_re, K_ae [N/mm] (~10-100).
+_CUTTING_COEFFICIENT = Rule(lo=0.0, hi=1e4, unit="N/mm²", why="hardened steel is ~3000")
+_EDGE_COEFFICIENT = Rule(lo=0.0, hi=1e3, unit="N/mm", why="metals are ~10-100")
 
 
 @dataclasses.dataclass(kw_only=True)
@@ -74,15 +110,15 @@ class MillingParams:
 
     # Apply the cutting force at all (the milling robot moves either way).
     enabled: bool = True
-    # Spindle speed n [rpm]; > 0.
+    # Spindle speed n [rpm]; in [MIN_SPINDLE_SPEED, MAX_SPINDLE_SPEED] = [100, 60000].
     spindle_speed: float = 12000.0
     # Number of teeth (flutes) N; in [1, MAX_TEETH].
     number_of_teeth: int = 2
-    # Feed per tooth f_z [mm]; > 0. The feed speed is f_z N n / 60 [mm/s].
+    # Feed per tooth f_z [mm]; in [1e-3, 10]. The feed speed is f_z N n / 60 [mm/s].
     feed_per_tooth: float = 0.05
-    # Axial depth of cut a [mm] (the panel thickness); > 0.
+    # Axial depth of cut a [mm] (the panel thickness); in (0, 100].
     axial_depth: float = 2.5
-    # Tool diameter D [mm]; > 0.
+    # Tool diameter D [mm]; in (0, 100].
     tool_diameter: float = 6.0
     # Radial engagement a_e / D; in (0, 1].
     radial_engagement: float = 0.25
@@ -93,20 +129,22 @@ class MillingParams:
     # Axial slices of the helix model (disk elements over the axial depth); in
     # [1, MAX_AXIAL_SLICES].
     axial_slices: int = 12
-    # Tangential, radial, axial cutting coefficients K_tc, K_rc, K_ac [N/mm²]; >= 0. None:
+    # Tangential, radial, axial cutting coefficients K_tc, K_rc, K_ac [N/mm²]; in [0, 1e4]. None:
     # from the workpiece material (PC/ABS, avic_drake.process.material) at this helix angle,
     # so the panel's density and modulus and the cutting forces come from one Material.
     k_tc: float | None = None
     k_rc: float | None = None
     k_ac: float | None = None
-    # Tangential, radial, axial edge coefficients K_te, K_re, K_ae [N/mm]; >= 0. None: the
+    # Tangential, radial, axial edge coefficients K_te, K_re, K_ae [N/mm]; in [0, 1e3]. None: the
     # material's.
     k_te: float | None = None
     k_re: float | None = None
     k_ae: float | None = None
-    # Time the tool reaches trim_start and starts cutting [s]; >= approach_duration.
+    # Time the tool reaches trim_start and starts cutting [s]; >= approach_duration, <= 2e4
+    # (bounds.MAX_RUN_TIME).
     start_time: float = 1.5
-    # Time of the milling robot's move from HOME to trim_start (and back at the end) [s]; > 0.
+    # Time of the milling robot's move from HOME to trim_start (and back at the end) [s]; in
+    # [MIN_APPROACH_DURATION = 0.1, 2e4].
     approach_duration: float = 1.5
     # Depth of the tool tip past the milling face along the tool axis [m] (cuts through).
     tool_tip_depth: float = 0.003
@@ -117,14 +155,7 @@ class MillingParams:
 
     def validate(self, prefix: str = "milling") -> None:
         """Raise MillingConfigError naming the first field that breaks its rule."""
-        positive = (
-            "spindle_speed",
-            "feed_per_tooth",
-            "axial_depth",
-            "tool_diameter",
-            "approach_duration",
-        )
-        rules = dict.fromkeys(positive, POSITIVE)
+        rules = dict(_PHYSICAL_RANGES)
         rules["helix_angle"] = Rule(lo=0.0, hi=90.0, hi_open=True, unit="deg")
         check_fields(self, prefix, rules, error=MillingConfigError)
         for name, most, why in (
@@ -148,7 +179,8 @@ class MillingParams:
         for name in ("k_tc", "k_rc", "k_ac", "k_te", "k_re", "k_ae"):
             value = getattr(self, name)
             if value is not None:
-                NONNEGATIVE.check(value, f"{prefix}.{name}", error=MillingConfigError)
+                rule = _CUTTING_COEFFICIENT if name[-1] == "c" else _EDGE_COEFFICIENT
+                rule.check(value, f"{prefix}.{name}", error=MillingConfigError)
         if not 0 < self.radial_engagement <= 1:
             raise MillingConfigError(
                 f"{prefix}.radial_engagement (a_e/D) must be in (0, 1], "

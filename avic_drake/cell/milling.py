@@ -7,10 +7,13 @@ spatial force, together with any :class:`PanelPush` fault loads. A flexible pane
 of strips: the force acts on the strip that contains the current cut point, at that point's
 place in the strip's body frame, so it follows the strip's current pose.
 
-Cost: the per-period mean force of every control step of the cut is tabulated when the
-system is built (the mean over a period depends only on the cutter angle at its start modulo
-the tooth pitch; the distinct angles are evaluated once, vectorised), and so are the
-ExternallyAppliedSpatialForce records; a step looks its entry up.
+Cost: the per-period mean force of the control steps of the cut is tabulated in blocks of
+TABLE_BLOCK_STEPS steps, each built when the run first reaches it (the mean over a period
+depends only on the cutter angle at its start modulo the tooth pitch; a block's distinct
+angles are evaluated once, vectorised), and so are the ExternallyAppliedSpatialForce
+records; a step looks its entry up. Only the last TABLE_BLOCKS_KEPT blocks are kept, so the
+time and memory follow the steps simulated, never the cut's length: at 100 rpm the 0.32 m
+trim takes 1920 s, 1.9e6 steps, which a 0.3 s run used to tabulate whole (97 s, 1 GB).
 """
 
 import dataclasses
@@ -139,6 +142,12 @@ def PeriodMeanForces(
     return means[inverse.ravel()]
 
 
+#: Control steps per block of MillingForceSource's table (5 s at 1 kHz: an irregular
+#: spindle speed's start angles repeat within it), and the blocks kept.
+TABLE_BLOCK_STEPS = 5000
+TABLE_BLOCKS_KEPT = 2
+
+
 class MillingForceSource(LeafSystem):
     """The cutting force on the panel (and any PanelPush faults), as spatial forces.
 
@@ -177,24 +186,18 @@ class MillingForceSource(LeafSystem):
         self._pushes = list(pushes)
         self._period = period
         self._material = material
-        # Table of the cut: step k covers [k0 + k] * period.
+        # Table of the cut: entry i is the step starting at (k0 + i) * period, for the
+        # steps in [start_time, end_time). Blocks of TABLE_BLOCK_STEPS entries are built
+        # when a run first reaches them and the last TABLE_BLOCKS_KEPT kept, so the cost
+        # follows the steps simulated, not the cut's length (a slow feed's cut lasts hours).
         self._k0 = int(math.ceil(path.start_time / period - 1e-9))
+        if self._k0 * period < path.start_time:
+            self._k0 += 1
         k1 = int(math.ceil(path.end_time / period - 1e-9))
-        times = np.arange(self._k0, max(k1, self._k0)) * period
-        times = times[(times >= path.start_time) & (times < path.end_time)]
-        self._k0 = int(round(times[0] / period)) if len(times) else 0
-        if params.enabled and len(times):
-            on_tool_T = PeriodMeanForces(params, times, period, material)
-            self._forces_W = -(on_tool_T @ path.R_WT.matrix().T)
-        else:
-            self._forces_W = np.zeros((0, 3))
+        self._steps = max(k1 - self._k0, 0) if params.enabled else 0
         feed_B = path.p_end_B - path.p_start_B
         feed_B = feed_B / np.linalg.norm(feed_B)
-        self._applied: list[list[ExternallyAppliedSpatialForce_[float]]] = []
-        for time, f_W in zip(times, self._forces_W, strict=False):
-            self._applied.append(
-                [self._Force(*self._OnStrip(path.point_B(time), feed_B), f_W)] if f_W.any() else []
-            )
+        self._blocks: dict[int, tuple[np.ndarray, list]] = {}
         self._feed_B = feed_B
         self.DeclareAbstractOutputPort(
             "spatial_forces",
@@ -207,12 +210,37 @@ class MillingForceSource(LeafSystem):
         )
 
     def _Step(self, time: float) -> int | None:
-        """Index into the cut's tables of the step starting at ``time``, or None off the table."""
+        """Index into the cut's table of the step starting at ``time``, or None off the table."""
         k = time / self._period
         index = int(round(k)) - self._k0
-        if abs(k - round(k)) > 1e-6 or not 0 <= index < len(self._forces_W):
+        if abs(k - round(k)) > 1e-6 or not 0 <= index < self._steps:
             return None
         return index
+
+    def _Entry(self, index: int) -> tuple[np.ndarray, list]:
+        """(world force on the panel [N], its spatial forces) of table entry ``index``."""
+        block, offset = divmod(index, TABLE_BLOCK_STEPS)
+        if block not in self._blocks:
+            if len(self._blocks) >= TABLE_BLOCKS_KEPT:
+                del self._blocks[next(iter(self._blocks))]
+            self._blocks[block] = self._Block(block)
+        forces_W, applied = self._blocks[block]
+        return forces_W[offset], applied[offset]
+
+    def _Block(self, block: int) -> tuple[np.ndarray, list]:
+        """Table block ``block``: the mean forces of its steps, vectorised, and their records."""
+        first = block * TABLE_BLOCK_STEPS
+        last = min(first + TABLE_BLOCK_STEPS, self._steps)
+        times = (self._k0 + np.arange(first, last)) * self._period
+        on_tool_T = PeriodMeanForces(self._params, times, self._period, self._material)
+        forces_W = -(on_tool_T @ self._path.R_WT.matrix().T)
+        applied = [
+            [self._Force(*self._OnStrip(self._path.point_B(time), self._feed_B), f_W)]
+            if f_W.any()
+            else []
+            for time, f_W in zip(times, forces_W, strict=True)
+        ]
+        return forces_W, applied
 
     def _OnStrip(self, p_B: np.ndarray, feed_B: np.ndarray) -> tuple[BodyIndex, np.ndarray]:
         strip = self._strips[StripUnder(self._strips, p_B, feed_B)]
@@ -224,7 +252,7 @@ class MillingForceSource(LeafSystem):
             return np.zeros(3)
         index = self._Step(time)
         if index is not None:
-            return self._forces_W[index]
+            return self._Entry(index)[0]
         on_tool_T = PeriodMeanForces(self._params, np.array([time]), self._period, self._material)
         return -(self._path.R_WT.matrix() @ on_tool_T[0])
 
@@ -239,7 +267,7 @@ class MillingForceSource(LeafSystem):
         time = context.get_time()
         index = self._Step(time) if self._path.cutting(time) else None
         if index is not None:
-            forces = self._applied[index]
+            forces = self._Entry(index)[1]
         else:
             cutting = self.cutting_force_W(time)
             forces = []

@@ -18,6 +18,7 @@ from pydrake.multibody.tree import Frame
 from pydrake.solvers import Solve
 from pydrake.trajectories import PiecewisePolynomial
 
+from avic_drake.bounds import MIN_SCHEDULE_SPACING
 from avic_drake.cell.config import CellConfigError, SupportElement, TrimmingCell
 from avic_drake.cell.milling import TrimPath
 from avic_drake.cell.models import MakeRobotControlPlant
@@ -198,8 +199,9 @@ def MillingTrajectory(
         guess = q
     times.append(path.end_time + milling.approach_duration)
     positions.append(home)
-    if times[1] <= 0.0:
-        times, positions = times[1:], positions[1:]
+    if times[1] < MIN_SCHEDULE_SPACING:
+        # The move starts at 0 (start_time = approach_duration, to rounding): no HOME hold.
+        times, positions = [0.0, *times[2:]], [home, *positions[2:]]
     return PiecewisePolynomial.CubicShapePreserving(
         np.asarray(times), np.column_stack(positions), zero_end_point_derivatives=True
     )

@@ -40,8 +40,9 @@ import numpy as np
 from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RigidTransform
 
+from avic_drake.bounds import FORCE_WHY, MAX_FORCE
 from avic_drake.environment import Event, HoldRecord
-from avic_drake.validation import POSITIVE, check_fields
+from avic_drake.validation import POSITIVE, Rule, check_fields
 
 
 class Phase(enum.IntEnum):
@@ -75,13 +76,13 @@ class SupervisorParams:
     move_speed: float = 0.20
     # Shortest free move [s]; > 0.
     min_move_duration: float = 0.5
-    # Measured force above which the pad is in contact [N]; > 0.
+    # Measured force above which the pad is in contact [N]; in (0, MAX_FORCE = 1e5].
     contact_threshold: float = 1.0
-    # Force held on each support point [N]; > contact_threshold.
+    # Force held on each support point [N]; > contact_threshold, <= MAX_FORCE.
     hold_force: float = 15.0
     # Contact counts as lost after the force stays below the threshold this long [s]; > 0.
     contact_loss_time: float = 0.050
-    # Safety limit on desired and measured force [N]; 0 = 3 x hold_force.
+    # Safety limit on desired and measured force [N]; 0 = 3 x hold_force; <= MAX_FORCE.
     safety_force_limit: float = 0.0
     # Deepest reference/command along n that is checked for reachability at build [m].
     reach_depth: float = 0.040
@@ -101,7 +102,12 @@ class SupervisorParams:
             "contact_loss_time",
             "reach_depth",
         )
-        check_fields(self, prefix, dict.fromkeys(positive, POSITIVE))
+        rules = dict.fromkeys(positive, POSITIVE)
+        # Forces [N]: at most MAX_FORCE (avic_drake.bounds), as every force input.
+        force = Rule(lo=0.0, hi=MAX_FORCE, lo_open=True, unit="N", why=FORCE_WHY)
+        rules.update(contact_threshold=force, hold_force=force)
+        rules["safety_force_limit"] = Rule(lo=0.0, hi=MAX_FORCE, unit="N", why=FORCE_WHY)
+        check_fields(self, prefix, rules)
         if not self.hold_force > self.contact_threshold:
             raise ValueError(
                 f"{prefix}.hold_force must be > contact_threshold = {self.contact_threshold} N, "

@@ -19,6 +19,7 @@ from pydrake.systems.framework import (
 )
 from pydrake.systems.primitives import ConstantVectorSource
 
+from avic_drake.bounds import FORCE_WHY, MAX_FORCE
 from avic_drake.control import _array as xp
 from avic_drake.control._array import Real
 from avic_drake.control.config import ControllerConfig
@@ -54,7 +55,7 @@ class SurfaceMotion:
 class ReducedEnvironment:
     """The paper's simulation plant: spring environment, perfect position loop, f_d schedule."""
 
-    # Desired force f_d(t) [N], piecewise constant; every value >= 0.
+    # Desired force f_d(t) [N], piecewise constant; every value in [0, MAX_FORCE = 1e5].
     desired_force: Schedule = dataclasses.field(default_factory=lambda: Schedule.constant(5.0))
     # Control (and logging) period [s]; in (0, 0.01]. The paper's DAQ samples at 1 kHz.
     control_period: float = 1e-3
@@ -73,7 +74,9 @@ class ReducedEnvironment:
 
     def validate(self, prefix: str = "environment") -> None:
         """Raise ScheduleError naming the first bad field."""
-        self.desired_force.validate(f"{prefix}.desired_force", minimum=0.0)
+        self.desired_force.validate(
+            f"{prefix}.desired_force", minimum=0.0, maximum=MAX_FORCE, unit="N", why=FORCE_WHY
+        )
         check_fields(
             self,
             prefix,

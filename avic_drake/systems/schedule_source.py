@@ -7,7 +7,8 @@ from pydrake.systems.framework import BasicVector, Context, LeafSystem
 from pydrake.systems.primitives import TrajectorySource
 from pydrake.trajectories import PiecewisePolynomial
 
-from avic_drake.schedule import TIME_TOLERANCE, Schedule
+from avic_drake.bounds import MAX_RUN_TIME, MIN_SCHEDULE_SPACING
+from avic_drake.schedule import TIME_TOLERANCE, Schedule, ScheduleError
 
 #: Span after the last breakpoint of the PiecewisePolynomial a schedule becomes [s].
 _HOLD_SPAN = 1e9
@@ -35,11 +36,19 @@ def schedule_trajectory(schedule: Schedule) -> PiecewisePolynomial:
     """The schedule as a zero-order-hold PiecewisePolynomial equal to ``value_at``.
 
     Breakpoints move ``TIME_TOLERANCE`` earlier, as ``Schedule.value_at`` counts times
-    within it of a breakpoint as at it; the last value holds for ``_HOLD_SPAN`` more.
+    within it of a breakpoint as at it; the last value holds for ``_HOLD_SPAN`` more. A
+    validated schedule's breakpoints (at most bounds.MAX_RUN_TIME, at least
+    MIN_SCHEDULE_SPACING apart) stay in order through both; any other is a ScheduleError,
+    not Drake's RuntimeError.
     """
     times = np.asarray(schedule.times, dtype=float) - TIME_TOLERANCE
     values = np.asarray(schedule.values, dtype=float)
     breaks = np.append(times, times[-1] + _HOLD_SPAN)
+    if not (np.all(np.isfinite(breaks)) and np.all(np.diff(breaks) >= MIN_SCHEDULE_SPACING / 2)):
+        raise ScheduleError(
+            f"schedule times {schedule.times} must be finite, at most {MAX_RUN_TIME:g} s and "
+            f"at least {MIN_SCHEDULE_SPACING:g} s apart (Schedule.validate)"
+        )
     samples = np.append(values, values[-1]).reshape(1, -1)
     return PiecewisePolynomial.ZeroOrderHold(breaks, samples)
 
