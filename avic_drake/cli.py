@@ -19,6 +19,7 @@ import sys
 from collections.abc import Iterator
 from typing import TYPE_CHECKING
 
+from avic_drake.bounds import long_run_note
 from avic_drake.errors import ConfigError
 from avic_drake.run_guard import SimulationClock, interrupts_deferred, run_guarded
 
@@ -119,13 +120,11 @@ def check(
     ScenarioError as ``run`` would at load.
     """
     from avic_drake.control.sampled_stability import MIN_DECAY_RATE, format_margins
-    from avic_drake.scenario import apply_overrides, load_scenario
+    from avic_drake.scenario import load_scenario
 
-    name, loaded = load_scenario(scenario, check_stability=False)
-    if sets or override_yaml:
-        loaded = apply_overrides(
-            loaded, sets=sets or [], yaml_texts=override_yaml or [], check_stability=False
-        )
+    name, loaded = load_scenario(
+        scenario, check_stability=False, sets=sets or [], yaml_texts=override_yaml or []
+    )
     margins = loaded.stability_margins()
     print(f"{name}: {loaded.description}")
     print(format_margins(margins))
@@ -359,19 +358,19 @@ def run(
     """
     from avic_drake.outputs import format_metrics_table, write_outputs
     from avic_drake.run_folder import RunFolder
-    from avic_drake.scenario import ScenarioError, apply_overrides, load_scenario
+    from avic_drake.scenario import ScenarioError, load_scenario
     from avic_drake.simulation import run_scenario
     from avic_drake.validation import check_range
 
-    name, loaded = load_scenario(scenario)
-    if duration is not None:
-        check_range(duration, "--duration", 0.0, lo_open=True, unit="s", error=ScenarioError)
     sets = list(sets or [])
     if duration is not None:
+        check_range(duration, "--duration", 0.0, lo_open=True, unit="s", error=ScenarioError)
         sets.insert(0, f"duration={duration!r}")
-    if sets or override_yaml:
-        loaded = apply_overrides(loaded, sets=sets, yaml_texts=override_yaml or [])
-    for note in loaded.notes():
+    # The overrides apply before the scenario is validated: the cost checked is the run's.
+    name, loaded = load_scenario(scenario, sets=sets, yaml_texts=override_yaml or [])
+    notes = loaded.notes()
+    long_run = long_run_note(loaded.run_cost())
+    for note in [*notes, long_run] if long_run else notes:
         print(f"avic-drake: note: {note}", file=sys.stderr)
     output = output or pathlib.Path("runs") / name
     # The folder is checked and locked before anything is simulated; its files appear
