@@ -222,3 +222,20 @@ def test_duration_override_applies_before_the_cost_check(capsys, tmp_path) -> No
     assert cli.main(["check", str(long), "--set", "duration=0.2"]) == 0
     # What runs is still checked: an override that lengthens the run is refused.
     _refused(capsys, ["check", "paper_6_1", "--set", "duration=1e6"], "shorten duration")
+
+
+@pytest.mark.parametrize(
+    "assignment",
+    [
+        "environment.reference_offset=1e300",
+        "environment.surface.amplitude=-2.0",
+        "environment.surface.velocity=1e300",
+    ],
+)
+def test_the_reduced_plants_travel_is_bounded(capsys, assignment):
+    """1e300 of reference offset overflowed Seraji's run after RuntimeWarnings (an audit)."""
+    from avic_drake import cli
+
+    assert cli.main(["check", "paper_6_1", "--set", assignment]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "must be finite and in [-1, 1]" in err[0], err

@@ -32,6 +32,11 @@ from avic_drake.systems.schedule_source import MakeScheduleSource
 from avic_drake.systems.sensor import AddForceSensor, SensorParams
 from avic_drake.validation import Rule, check_fields, check_stiffness_range
 
+#: Largest surface amplitude and reference offset [m] (and drift [m/s]) of the 1-D plant:
+#: a supporting pad's travel is centimetres; 1e300 overflowed the run (an audit).
+MAX_TRAVEL = 1.0
+TRAVEL_WHY = "a pad's travel"
+
 
 @dataclasses.dataclass(kw_only=True)
 class SurfaceMotion:
@@ -80,7 +85,10 @@ class ReducedEnvironment:
         check_fields(
             self,
             prefix,
-            {"control_period": Rule(lo=0.0, hi=0.01, lo_open=True, unit="s")},
+            {
+                "control_period": Rule(lo=0.0, hi=0.01, lo_open=True, unit="s"),
+                "reference_offset": Rule(lo=-MAX_TRAVEL, hi=MAX_TRAVEL, unit="m", why=TRAVEL_WHY),
+            },
             error=ScheduleError,
         )
         self.stiffness.validate(f"{prefix}.stiffness", minimum=0.0, strict=True)
@@ -89,7 +97,7 @@ class ReducedEnvironment:
             self.surface,
             f"{prefix}.surface",
             {
-                "amplitude": Rule(unit="m"),
+                "amplitude": Rule(lo=-MAX_TRAVEL, hi=MAX_TRAVEL, unit="m", why=TRAVEL_WHY),
                 "frequency": Rule(
                     lo=0.0,
                     hi=nyquist,
@@ -99,7 +107,9 @@ class ReducedEnvironment:
                     f"{self.control_period:g} s: the plant and the log sample the surface "
                     "once per period, so a faster motion aliases",
                 ),
-                "velocity": Rule(unit="m/s"),
+                "velocity": Rule(
+                    lo=-MAX_TRAVEL, hi=MAX_TRAVEL, unit="m/s", why="1 m of travel per second"
+                ),
             },
             error=ScheduleError,
         )
