@@ -23,7 +23,8 @@ from avic_drake.yaml_strict import check_input_file, read_text
 
 SCENARIOS = pathlib.Path(cli.__file__).parent / "scenarios"
 MODELS = pathlib.Path(cli.__file__).parent / "models"
-REPO = pathlib.Path(cli.__file__).parent.parent
+# The checkout (not the installed package: CI installs it non-editable).
+REPO = pathlib.Path(__file__).resolve().parents[1]
 
 
 def _refused(capsys, argv: list, *needles: str) -> str:
@@ -185,7 +186,8 @@ def test_ctrl_c_while_drake_is_imported_is_one_line_and_exit_130(tmp_path) -> No
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
-        env=os.environ | {"PYTHONPATH": str(REPO)},
+        # The avic_drake this test imported (the checkout, or CI's installed package).
+        env=os.environ | {"PYTHONPATH": str(pathlib.Path(cli.__file__).parent.parent)},
     )
     maps = pathlib.Path(f"/proc/{process.pid}/maps")
     deadline = time.monotonic() + 30.0
