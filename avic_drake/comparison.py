@@ -152,12 +152,7 @@ class ComparisonMatrix:
             raise MatrixError(f"duration must be >= 0 [s], got {self.duration}")
         if len(self.scenarios) < 2:
             raise MatrixError("scenarios: at least 2 are needed (a training and a test half)")
-        check_seed(self.seed, "seed", error=MatrixError)
-        check_seed(
-            self.seed + len(self.scenarios) - 1,
-            f"seed + {len(self.scenarios) - 1} (the noise seed of the last scenario)",
-            error=MatrixError,
-        )
+        self.check_seeds(self.seed, "seed")
         names = [s.name for s in self.scenarios]
         for i, scenario in enumerate(self.scenarios):
             for j, assignment in enumerate(scenario.set):
@@ -192,6 +187,15 @@ class ComparisonMatrix:
                         f"tuning[{i}].parameters[{j}].choices: tuned gains must be numbers"
                     )
         self.cost_weights()
+
+    def check_seeds(self, seed: int, label: str) -> None:
+        """``seed`` (named ``label``) and the last scenario's, ``seed`` + n - 1, are uint32."""
+        check_seed(seed, label, error=MatrixError)
+        check_seed(
+            seed + len(self.scenarios) - 1,
+            f"{label} + {len(self.scenarios) - 1} (the noise seed of the last scenario)",
+            error=MatrixError,
+        )
 
     def cost_weights(self) -> CostWeights:
         return CostWeights.from_mapping(self.weights, error=MatrixError)
@@ -237,12 +241,7 @@ def load_matrix(
         raise MatrixError(f"{name_or_path}: no such matrix file or built-in ({known})")
     matrix = load_typed_file(ComparisonMatrix, path, error=MatrixError)
     if seed is not None:
-        check_seed(seed, "--seed", error=MatrixError)
-        check_seed(
-            seed + len(matrix.scenarios) - 1,
-            f"--seed + {len(matrix.scenarios) - 1} (the noise seed of the last scenario)",
-            error=MatrixError,
-        )
+        matrix.check_seeds(seed, "--seed")
         matrix = dataclasses.replace(matrix, seed=seed)
     try:
         matrix.validate()

@@ -67,7 +67,7 @@ def interrupts_deferred() -> Iterator[None]:
 
     A Python-level handler that only notes the signal (a signal mask would not do: numpy's
     BLAS threads would take the signal). Outside the main thread, or when SIGINT has a
-    handler other than Python's default, the block runs as it is.
+    handler other than Python's default or run_guarded's, the block runs as it is.
     """
     main = threading.current_thread() is threading.main_thread()
     current = signal.getsignal(signal.SIGINT) if main else None

@@ -260,8 +260,7 @@ def ringing_pole(poles: Iterable[complex], period: float) -> complex | None:
         if abs(z) == 0 or (abs(z.imag) <= 1e-12 * abs(z) and z.real > 0):
             continue
         decay, zeta = pole_decay_and_damping(z, period)
-        frequency = abs(complex(np.log(z)).imag) / period  # |Im s| [rad/s]
-        visible = frequency * RINGING_PERIOD >= 2.0 * math.pi
+        visible = _oscillation_frequency(z, period) * RINGING_PERIOD >= 2.0 * math.pi
         rings = (zeta < RINGING_DAMPING_RATIO or visible) and 0.0 < decay < RINGING_DECAY_RATE
         if rings and (worst is None or decay < worst[0]):
             worst = (decay, z if z.imag >= 0 else z.conjugate())
@@ -453,8 +452,8 @@ def settling_notes(
     stiffnesses: Iterable[float] = (),
     segment: float,
 ) -> list[str]:
-    """One line per mode of a loop that runs from the first sample (IC, Duan, Jung: one
-    linear mode, no fuzzy family, no transient) whose step response is still outside
+    """At most one line: a controller whose loop runs from the first sample (IC, Duan, Jung:
+    one linear mode, no fuzzy family, no transient) and whose step response is still outside
     SETTLING_BAND at the end of a ``segment`` [s] (:func:`step_remaining`), on the k_e of
     the grid where it is furthest: the check passes it (it is stable), but the run will not
     settle. AVIC's modes start elsewhere than from rest (the fuzzy press, then PI near
@@ -483,9 +482,14 @@ def settling_notes(
     ]
 
 
+def _oscillation_frequency(z: complex, period: float) -> float:
+    """|Im s| of s = ln z / T [rad/s]: the pole's oscillation frequency."""
+    return abs(complex(np.log(complex(z))).imag) / period
+
+
 def _period_text(z: complex, period: float) -> str:
     """2π / |Im s| of s = ln z / T, as text [s]."""
-    frequency = abs(complex(np.log(complex(z))).imag) / period
+    frequency = _oscillation_frequency(z, period)
     return f"{2.0 * math.pi / frequency:.3g} s" if frequency > 0 else "inf"
 
 
