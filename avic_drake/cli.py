@@ -5,7 +5,7 @@
 This module imports little at its top (errors, run_guard: about 12 ms); argparse, pydrake,
 numpy and the scenario code (about 0.8 s) are imported under ``run_guarded``, the heavy ones
 with Ctrl-C held back until they are done (:data:`COMMAND_MODULES`,
-``run_guard.interrupts_deferred``), so a Ctrl-C after the interpreter has started ends
+``deferred_signals.signals_deferred``), so a Ctrl-C after the interpreter has started ends
 with exit 130 and one line, not a traceback of the imports.
 """
 
@@ -20,8 +20,9 @@ from collections.abc import Iterator
 from typing import TYPE_CHECKING
 
 from avic_drake.bounds import long_run_note
+from avic_drake.deferred_signals import signals_deferred
 from avic_drake.errors import ConfigError
-from avic_drake.run_guard import SimulationClock, interrupts_deferred, run_guarded
+from avic_drake.run_guard import SimulationClock, run_guarded
 
 if TYPE_CHECKING:
     import argparse
@@ -420,7 +421,7 @@ def main(argv: list[str] | None = None) -> int:
         # Parsed inside run_guarded too: a Ctrl-C anywhere is one line and exit 130
         # (argparse's own usage errors still exit 2 with its usage line).
         args = _parser().parse_args(argv)
-        with interrupts_deferred():
+        with signals_deferred():
             for module in COMMAND_MODULES.get(args.command, ()):
                 importlib.import_module(module)
         if args.command == "probe":

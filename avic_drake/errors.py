@@ -9,6 +9,8 @@ Every configuration error of the package derives from :class:`ConfigError` (a
 :class:`DivergenceError` (a ``RuntimeError``: the input was valid, the dynamics were not).
 """
 
+import signal
+
 #: Exit codes of ``avic-drake``: the run finished and wrote its folder.
 EXIT_OK = 0
 #: Bad input (scenario, rule file, option, output folder): one line on stderr, nothing run.
@@ -33,6 +35,16 @@ class FolderBusyError(OutputFolderError):
 
 class RunCostError(ConfigError):
     """A run would exceed a documented bound on its steps or memory; the message gives the cost."""
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM or SIGHUP, raised like Ctrl-C so that every clean-up runs (the staging folder
+    is deleted, worker processes stop); the command exits with 128 + the signal's number."""
+
+    def __init__(self, signum: int):
+        self.signum = int(signum)
+        self.name = signal.Signals(self.signum).name
+        super().__init__(self.name)
 
 
 class DivergenceError(RuntimeError):
@@ -67,6 +79,8 @@ class DivergenceError(RuntimeError):
 
 def exit_code(error: BaseException) -> int:
     """The exit code ``avic-drake`` ends with for ``error`` (EXIT_OK for None-like success)."""
+    if isinstance(error, Terminated):
+        return 128 + error.signum
     if isinstance(error, KeyboardInterrupt):
         return EXIT_INTERRUPTED
     if isinstance(error, DivergenceError):

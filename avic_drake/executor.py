@@ -148,7 +148,14 @@ class Executor:
     def __enter__(self) -> "Executor":
         return self
 
-    def __exit__(self, *exc) -> None:
+    def __exit__(self, exc_type, exc, tb) -> None:
+        if exc_type is not None and issubclass(exc_type, KeyboardInterrupt):
+            self.abort()  # Ctrl-C, SIGTERM, SIGHUP: do not wait for the running chunks
+        else:
+            self.close()
+
+    def abort(self) -> None:
+        """Stops at once, dropping work in progress (after an interrupt); else as close."""
         self.close()
 
 
@@ -213,6 +220,15 @@ class ProcessExecutor(Executor):
         if self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
+
+    def abort(self) -> None:
+        """Terminates the workers (a SIGTERM sent to this process alone reaches none of
+        them, and shutdown would wait for their chunks), then shuts the pool down."""
+        if self._pool is not None:
+            for process in list(getattr(self._pool, "_processes", {}).values()):
+                if process.is_alive():
+                    process.terminate()
+        self.close()
 
 
 class DaskExecutor(Executor):

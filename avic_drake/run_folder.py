@@ -13,12 +13,16 @@ wrote, naming the path, with an :class:`~avic_drake.errors.OutputFolderError`.
 2. gives a staging folder, the sibling ``.<name>.tmp-XXXX``; the run writes every file there
    (``folder.path("IC.csv")``).
 3. ``commit()``: renames the old target aside (``.<name>.old-XXXX``), renames the staging
-   folder in, then deletes the old one, with SIGINT held back during the two renames. If
-   the second rename fails, the old folder is renamed back. Files of an earlier run that
-   this run does not write (``AVIC_eps0.25.csv`` after a run of another scenario) do not
-   survive: the folder is replaced, not merged into.
-4. on any exception before ``commit`` (KeyboardInterrupt included) the staging folder is
-   deleted and the target is untouched, byte for byte.
+   folder in, then deletes the old one, with SIGINT, SIGTERM and SIGHUP held back until the
+   old one is gone (:mod:`avic_drake.deferred_signals`). If the second rename fails, the
+   old folder is renamed back. Files of an earlier run that this run does not write
+   (``AVIC_eps0.25.csv`` after a run of another scenario) do not survive: the folder is
+   replaced, not merged into. The committed folder is noted (:func:`written_folders`), so
+   that an interrupt that lands after the swap (held back during it, or in the summary
+   printed after it) is not reported as "nothing written".
+4. on any exception before ``commit`` (KeyboardInterrupt, and SIGTERM or SIGHUP as
+   :class:`~avic_drake.errors.Terminated`, included) the staging folder is deleted and the
+   target is untouched, byte for byte.
 
 Replacing a folder deletes what was in it, so only a folder that is provably an earlier
 run's is replaced: one that is empty, or holds a ``metrics.json`` whose ``manifest`` (the
@@ -35,7 +39,6 @@ A target that is a symbolic link is written through: the command replaces the fo
 link points to (staged beside it, locked beside it) and the link stays as it is.
 """
 
-import contextlib
 import dataclasses
 import errno
 import fcntl
@@ -43,15 +46,26 @@ import json
 import os
 import pathlib
 import shutil
-import signal
 import tempfile
-import threading
-from collections.abc import Iterator
 
+from avic_drake.deferred_signals import signals_deferred
 from avic_drake.errors import FolderBusyError, OutputFolderError
 
 #: The name of the metrics file whose presence marks a run folder.
 METRICS_FILE = "metrics.json"
+
+_written: list[pathlib.Path] = []
+
+
+def written_folders() -> tuple[pathlib.Path, ...]:
+    """The folders committed since :func:`forget_written` (each command's start), as the
+    command named them."""
+    return tuple(_written)
+
+
+def forget_written() -> None:
+    """Start a new command's record of committed folders (run_guarded calls it)."""
+    _written.clear()
 
 
 @dataclasses.dataclass(frozen=True)
@@ -181,19 +195,6 @@ def check_output_file(path: pathlib.Path, option: str) -> None:
         raise OutputFolderError(f"{option} {shown}: the existing file cannot be written")
 
 
-@contextlib.contextmanager
-def _sigint_held() -> Iterator[None]:
-    """Hold SIGINT back (delivered right after) while the folder swap runs."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
-    try:
-        yield
-    finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
-
-
 class RunFolder:
     """The transaction around one run's output folder; see the module docstring."""
 
@@ -252,7 +253,7 @@ class RunFolder:
         """Replace the target by the staged folder in one step; returns the manifest."""
         manifest = self.manifest()
         old = None
-        with _sigint_held():
+        with signals_deferred():
             if self.target.exists():
                 old = pathlib.Path(
                     tempfile.mkdtemp(dir=self.target.parent, prefix=f".{self.target.name}.old-")
@@ -266,8 +267,9 @@ class RunFolder:
                     os.rename(old, self.target)
                 raise
             self.committed = True
-        if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
+            _written.append(self.shown)
+            if old is not None:  # held too: an interrupt here would leave .<name>.old-XXXX
+                shutil.rmtree(old, ignore_errors=True)
         return manifest
 
     def _release(self) -> None:

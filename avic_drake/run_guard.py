@@ -4,7 +4,15 @@
 - a diverged run (:class:`~avic_drake.errors.DivergenceError`): ``avic-drake: diverged: ...``,
   exit 3;
 - Ctrl-C (KeyboardInterrupt): ``avic-drake: interrupted at t = 1.234 s (AVIC), nothing
-  written``, exit 130.
+  written``, exit 130;
+- SIGTERM or SIGHUP (``kill``, a closed terminal, a batch system's time limit): raised as
+  :class:`~avic_drake.errors.Terminated`, a KeyboardInterrupt, so the same clean-up runs
+  (the staging folder is deleted, worker processes stop): ``avic-drake: terminated by
+  SIGTERM at t = 1.234 s (AVIC), nothing written``, exit 128 + the signal (143, 129).
+  Python's default would end the process at once and leave the staging folder behind.
+
+An interrupt that lands after the output folder was committed
+(:func:`~avic_drake.run_folder.written_folders`) says so instead of "nothing written".
 
 The simulated time comes from a :class:`SimulationClock` that the run loop attaches each
 simulator to (``clock.attach(simulator, controller)``), so it is read from the simulator's
@@ -12,27 +20,30 @@ context at the moment of the interrupt: Drake's ``AdvanceTo`` returns control to
 in every Python system's callback, where the KeyboardInterrupt is raised, and the
 context keeps the time of the last completed step.
 
-While pydrake's extension modules are imported, Ctrl-C is held back
-(:func:`interrupts_deferred`) and raised when the imports are done: pybind11 would turn a
-KeyboardInterrupt raised inside a module's initialisation into ``ImportError:
-initialization failed``, beside a ``Could not initialize pydrake`` log line.
+While pydrake's extension modules are imported, these signals are held back
+(:func:`~avic_drake.deferred_signals.signals_deferred`) and delivered when the
+imports are done: pybind11 would turn a KeyboardInterrupt raised inside a module's
+initialisation into ``ImportError: initialization failed``, beside a ``Could not
+initialize pydrake`` log line.
 """
 
-import contextlib
 import signal
 import sys
 import threading
-from collections.abc import Callable, Iterator
+from collections.abc import Callable
 from typing import TextIO
 
+from avic_drake.deferred_signals import GUARDED_SIGNALS
 from avic_drake.errors import (
     EXIT_BAD_INPUT,
     EXIT_DIVERGED,
-    EXIT_INTERRUPTED,
     EXIT_OK,
     ConfigError,
     DivergenceError,
+    Terminated,
+    exit_code,
 )
+from avic_drake.run_folder import forget_written, written_folders
 
 
 class SimulationClock:
@@ -54,39 +65,30 @@ class SimulationClock:
         return float(self._simulator.get_context().get_time())
 
 
-def interrupted_message(clock: SimulationClock | None) -> str:
-    """``interrupted at t = ... s (controller), nothing written``."""
+def interrupted_message(
+    clock: SimulationClock | None, error: KeyboardInterrupt | None = None
+) -> str:
+    """``interrupted at t = ... s (controller), nothing written`` (``terminated by SIGTERM``
+    for a :class:`~avic_drake.errors.Terminated`; the folder when one was already written)."""
     time = clock.time if clock is not None else 0.0
     who = f" ({clock.controller})" if clock is not None and clock.controller else ""
-    return f"interrupted at t = {time:.3f} s{who}, nothing written"
+    how = f"terminated by {error.name}" if isinstance(error, Terminated) else "interrupted"
+    written = written_folders()
+    if written:
+        what = f"after {', '.join(str(p) for p in written)} was written whole"
+    else:
+        what = "nothing written"
+    return f"{how} at t = {time:.3f} s{who}, {what}"
 
 
-@contextlib.contextmanager
-def interrupts_deferred() -> Iterator[None]:
-    """Hold SIGINT back while the block runs, then raise KeyboardInterrupt if one came.
-
-    A Python-level handler that only notes the signal (a signal mask would not do: numpy's
-    BLAS threads would take the signal). Outside the main thread, or when SIGINT has a
-    handler other than Python's default or run_guarded's, the block runs as it is.
-    """
-    main = threading.current_thread() is threading.main_thread()
-    current = signal.getsignal(signal.SIGINT) if main else None
-    if not main or not _interrupts_ours(current):
-        yield
-        return
-    received: list[int] = []
-    signal.signal(signal.SIGINT, lambda signum, frame: received.append(signum))
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, current)
-    if received:
+def _raise_for(signum: int) -> None:
+    if signum == signal.SIGINT:
         raise KeyboardInterrupt
+    raise Terminated(signum)
 
 
-def _interrupts_ours(handler: object) -> bool:
-    """Python's default SIGINT handler, or run_guarded's (which only also notes it)."""
-    return handler is signal.default_int_handler or getattr(handler, "_avic_guard", False)
+def _default_handler(signum: int) -> object:
+    return signal.default_int_handler if signum == signal.SIGINT else signal.SIG_DFL
 
 
 def run_guarded(
@@ -98,26 +100,29 @@ def run_guarded(
 ) -> int:
     """Call ``body``; return the exit code, printing one line for each way it can fail."""
     stream = sys.stderr if stream is None else stream
-    # Ctrl-C raises KeyboardInterrupt as usual, and is also noted: inside a pybind call the
-    # interrupt can surface as another exception (a TypeError from set_value seen 1.5 s
-    # into a run), which is then reported as the interrupt it was.
+    # A guarded signal raises its exception (KeyboardInterrupt, Terminated) and is also
+    # noted: inside a pybind call the interrupt can surface as another exception (a
+    # TypeError from set_value seen 1.5 s into a run), which is then reported as the
+    # interrupt it was.
     received: list[int] = []
 
     def note_interrupt(signum, frame):
         received.append(signum)
-        raise KeyboardInterrupt
+        _raise_for(signum)
 
-    note_interrupt._avic_guard = True  # type: ignore[attr-defined]
-    main = threading.current_thread() is threading.main_thread()
-    previous = signal.getsignal(signal.SIGINT) if main else None
-    guard = main and previous is signal.default_int_handler
-    if guard:
-        signal.signal(signal.SIGINT, note_interrupt)
+    previous = {}
+    if threading.current_thread() is threading.main_thread():
+        for signum in GUARDED_SIGNALS:
+            current = signal.getsignal(signum)
+            if current is _default_handler(signum):
+                previous[signum] = current
+                signal.signal(signum, note_interrupt)
+    forget_written()
     try:
         body()
-    except KeyboardInterrupt:
-        print(f"{program}: {interrupted_message(clock)}", file=stream)
-        return EXIT_INTERRUPTED
+    except KeyboardInterrupt as e:
+        print(f"{program}: {interrupted_message(clock, e)}", file=stream)
+        return exit_code(e)
     except DivergenceError as e:
         print(f"{program}: diverged: {e}; nothing written", file=stream)
         return EXIT_DIVERGED
@@ -126,12 +131,13 @@ def run_guarded(
         return EXIT_BAD_INPUT
     except Exception:
         if received:
-            print(f"{program}: {interrupted_message(clock)}", file=stream)
-            return EXIT_INTERRUPTED
+            error = KeyboardInterrupt() if received[0] == signal.SIGINT else Terminated(received[0])
+            print(f"{program}: {interrupted_message(clock, error)}", file=stream)
+            return exit_code(error)
         raise
     finally:
-        if guard:
-            signal.signal(signal.SIGINT, previous)
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
     return EXIT_OK
 
 
