@@ -174,10 +174,13 @@ class Scenario:
     def notes(self) -> list[str]:
         """What loads but deserves a word, one line each; printed by ``check`` and, on
         stderr, by ``run``: a force filter window that leaves the cell's tooth-passing
-        ripple in (``TrimmingCell.filter_notes``), and what the sampled check passes but
+        ripple in (``TrimmingCell.filter_notes``), a cell visit that starts after the run
+        ends (``TrimmingCell.visit_notes``), and what the sampled check passes but
         does not cover (Seraji's first press: ``baseline_loops.seraji_servo_note``; its
         estimator memory: ``baseline_loops.seraji_memory_line``)."""
         notes = self.environment.filter_notes(self.controllers)
+        if self.environment.has_geometry:
+            notes += self.environment.visit_notes(self.duration)
         notes += self._per_seraji(seraji_servo_note)
         notes += [line for refused, line in self._per_seraji(seraji_memory_line) if not refused]
         notes += self._seraji_prior_notes()
@@ -277,6 +280,8 @@ class Scenario:
             if isinstance(controller, AdaptiveVariableImpedance):
                 FuzzyDampingInference(controller.fuzzy)  # loads and checks the rule file
         self.environment.check_controllers(self.controllers)
+        if self.environment.has_geometry:
+            self.environment.check_duration(self.duration)
 
 
 #: analyze_controller's margins by (controller, period, sensor, stiffnesses): a sweep

@@ -151,6 +151,25 @@ def test_cell_validation_names_fields() -> None:
     assert fine.control_period == 2e-3
 
 
+def test_visits_after_the_run_ends_are_noted_and_a_run_with_none_is_refused() -> None:
+    late = SupportElement(
+        visits=[SupportVisit(start_time=0.0), SupportVisit(start_time=30.0, hold_duration=1.0)]
+    )
+    scenario = Scenario(
+        duration=19.0, environment=TrimmingCell(support_elements=[late]), controllers=[IC]
+    )
+    scenario.validate(check_stability=False)
+    (note,) = [n for n in scenario.notes() if "visits[1]" in n]
+    assert "starts at t = 30 s, at or after the run's end (duration = 19 s)" in note
+    assert "no row in the table" in note
+    # Nothing before the end: the run would only park the robots.
+    none = SupportElement(visits=[SupportVisit(start_time=19.0)])
+    with pytest.raises(ScenarioError, match=r"no support visit starts before the run ends"):
+        Scenario(
+            duration=19.0, environment=TrimmingCell(support_elements=[none]), controllers=[IC]
+        ).validate(check_stability=False)
+
+
 # ----------------------------------------------------------------------------- supervisor
 
 

@@ -238,6 +238,36 @@ class TrimmingCell:
         window = tooth_window(self.milling.tooth_passing_frequency, self.control_period)
         return dataclasses.replace(controller, force_filter_window=window)
 
+    def _late_visits(self, duration: float) -> list[tuple[str, SupportElement, SupportVisit]]:
+        return [
+            (f"environment.support_elements[{i}].visits[{j}]", element, visit)
+            for i, element in enumerate(self.support_elements)
+            for j, visit in enumerate(element.visits)
+            if visit.start_time >= duration
+        ]
+
+    def check_duration(self, duration: float) -> None:
+        """CellConfigError if no visit starts before the run ends (``duration`` [s]): such a
+        run only parks the robots, and its acceptance table would be empty."""
+        late = self._late_visits(duration)
+        if len(late) == sum(len(e.visits) for e in self.support_elements):
+            first = min(visit.start_time for _, _, visit in late)
+            raise CellConfigError(
+                f"no support visit starts before the run ends (duration = {duration:g} s; "
+                f"the first starts at t = {first:g} s): nothing would be supported; lengthen "
+                "duration or move the visits' start_time"
+            )
+
+    def visit_notes(self, duration: float) -> list[str]:
+        """One line per visit whose start_time is at or after the run's end: it is not run
+        and has no row in the acceptance table (a short ``--duration`` look is fine)."""
+        return [
+            f"{where} ({element.robot} to {visit.support_point}) starts at t = "
+            f"{visit.start_time:g} s, at or after the run's end (duration = {duration:g} s): "
+            "it is not run and has no row in the table"
+            for where, element, visit in self._late_visits(duration)
+        ]
+
     def filter_notes(self, controllers: list) -> list[str]:
         """One line per controller whose force filter (explicit, or the automatic one
         resolved) leaves more than TOOTH_GAIN_TOLERANCE of the tooth-passing ripple in,
