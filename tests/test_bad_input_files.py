@@ -15,6 +15,7 @@ import threading
 import time
 
 import pytest
+from cli_helpers import refused as _refused
 
 from avic_drake import cli
 from avic_drake.bounds import MAX_INPUT_BYTES
@@ -25,18 +26,6 @@ SCENARIOS = pathlib.Path(cli.__file__).parent / "scenarios"
 MODELS = pathlib.Path(cli.__file__).parent / "models"
 # The checkout (not the installed package: CI installs it non-editable).
 REPO = pathlib.Path(__file__).resolve().parents[1]
-
-
-def _refused(capsys, argv: list, *needles: str) -> str:
-    """cli.main(argv) exits 2 with one line on stderr that holds every needle."""
-    capsys.readouterr()
-    code = cli.main([str(a) for a in argv])
-    err = capsys.readouterr().err.strip().splitlines()
-    assert code == 2, err
-    assert len(err) == 1 and err[0].startswith("avic-drake: error: "), err
-    for needle in needles:
-        assert needle in err[0], (needle, err[0])
-    return err[0]
 
 
 @pytest.fixture

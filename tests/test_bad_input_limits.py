@@ -6,21 +6,13 @@ import pathlib
 import time
 
 import pytest
+from cli_helpers import refused as _refused
 
 from avic_drake import cli
 from avic_drake.errors import EXIT_BAD_INPUT
 
 RUN_CELL = ["run", "trimming_cell", "--duration", "0.02"]
 NO_RECORD = ["--set", "environment.visualization.record=false"]
-
-
-def _refused(capsys, argv: list[str]) -> str:
-    """Runs the CLI, expects exit 2, returns its one line on stderr."""
-    capsys.readouterr()
-    assert cli.main(argv) == EXIT_BAD_INPUT
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "Traceback" not in err[0], err
-    return err[0]
 
 
 @pytest.mark.parametrize(

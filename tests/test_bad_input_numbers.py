@@ -6,6 +6,7 @@ import time
 
 import numpy as np
 import pytest
+from cli_helpers import refused as _refused
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.tree import BodyIndex
 
@@ -23,19 +24,6 @@ from avic_drake.plants.reduced import ReducedEnvironment
 from avic_drake.scenario import BUILTIN_DIR, ScenarioError, load_scenario
 from avic_drake.schedule import Schedule, ScheduleError
 from avic_drake.systems.schedule_source import schedule_trajectory
-
-
-def _refused(capsys, argv: list[str], *needles: str) -> str:
-    """Runs the CLI, expects exit 2 and one line on stderr holding every needle."""
-    capsys.readouterr()
-    assert cli.main(argv) == EXIT_BAD_INPUT
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "Traceback" not in err[0], err
-    assert err[0].startswith("avic-drake: error: "), err[0]
-    for needle in needles:
-        assert needle in err[0], (needle, err[0])
-    return err[0]
-
 
 # ----------------------------------------------------------------------------- schedules
 

@@ -8,6 +8,7 @@ import pathlib
 import socket
 
 import pytest
+from cli_helpers import refused as _refused
 
 from avic_drake import cli, executor
 from avic_drake.comparison import ComparisonMatrix, ComparisonResult, load_gains
@@ -54,17 +55,6 @@ def _write(tmp_path: pathlib.Path, name: str, text: str | bytes) -> pathlib.Path
     else:
         path.write_text(text)
     return path
-
-
-def _refused(capsys, argv: list[str], *needles: str) -> str:
-    """cli.main(argv) exits 2 with one line on stderr that holds every needle."""
-    code = cli.main([str(a) for a in argv])
-    err = capsys.readouterr().err.strip().splitlines()
-    assert code == 2, err
-    assert len(err) == 1 and err[0].startswith("avic-drake: error: "), err
-    for needle in needles:
-        assert needle in err[0], (needle, err[0])
-    return err[0]
 
 
 def _sweep(tmp_path, text: str, *options) -> list:
