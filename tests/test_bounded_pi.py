@@ -163,18 +163,22 @@ def _avic(**estimator) -> AdaptiveVariableImpedance:
     )
 
 
-def _run(config, stiffness: float, noise: float, seed: int, duration: float = 4.0):
+def _runs(configs_and_seeds, stiffness: float, noise: float, duration: float = 4.0):
+    """(contact force, mode) of each (controller, seed), all in one batch-engine call."""
     environment = ReducedEnvironment(
         stiffness=Schedule.constant(stiffness), desired_force=Schedule.constant(5.0)
     )
-    run = BatchRun(
-        controller=config,
-        environment=environment,
-        sensor=SensorParams(noise_std=noise),
-        random_seed=seed,
-    )
-    columns = simulate_batch([run], duration=duration).columns
-    return columns["contact_force"][0], columns["mode"][0]
+    runs = [
+        BatchRun(
+            controller=config,
+            environment=environment,
+            sensor=SensorParams(noise_std=noise),
+            random_seed=seed,
+        )
+        for config, seed in configs_and_seeds
+    ]
+    columns = simulate_batch(runs, duration=duration).columns
+    return [(columns["contact_force"][i], columns["mode"][i]) for i in range(len(runs))]
 
 
 @pytest.mark.parametrize("stiffness, noise", [(500.0, 0.3), (2000.0, 0.2), (5000.0, 0.1)])
@@ -182,12 +186,18 @@ def test_bounded_pi_shortens_a_noisy_first_press(stiffness, noise) -> None:
     """f_d = 5 N, three seeds: the bounded mode cuts the mean IAE by at least 10 % against
     the same AVIC with it off; every run keeps the true-force steady-state error within
     IC's + 0.2 % f_d, overshoots by at most 10 % of f_d and switches at most 3 times."""
+    seeds = range(3)
+    cases = [(kind, seed) for seed in seeds for kind in ("IC", True, False)]
+    configs = {"IC": ConstantImpedance(name="IC"), True: _avic(), False: _avic(**OFF)}
+    results = dict(
+        zip(cases, _runs([(configs[k], seed) for k, seed in cases], stiffness, noise), strict=True)
+    )
     iae = {True: [], False: []}
-    for seed in range(3):
-        ic_force, _ = _run(ConstantImpedance(name="IC"), stiffness, noise, seed)
+    for seed in seeds:
+        ic_force, _ = results["IC", seed]
         ic_ss = np.abs(ic_force[-800:] - 5.0).mean()
         for on in (True, False):
-            force, mode = _run(_avic() if on else _avic(**OFF), stiffness, noise, seed)
+            force, mode = results[on, seed]
             iae[on].append(np.abs(force - 5.0).sum() * T)
             if on:
                 assert np.abs(force[-800:] - 5.0).mean() <= ic_ss + 0.002 * 5.0
