@@ -59,7 +59,7 @@ DRAWS = {
 }
 
 
-def _run(draw, **robust):
+def _pair(draw, **robust) -> list[BatchRun]:
     """IC and AVIC (defaults, or with the ``robust`` rules overridden) on one draw."""
     bd, k1, k2, fd1, fd2, noise, delay, lag, seed = draw
     env = ReducedEnvironment(
@@ -68,7 +68,7 @@ def _run(draw, **robust):
     )
     sensor = SensorParams(noise_std=noise, delay=delay, lag_time_constant=lag)
     impedance = ImpedanceParams(mass=1.0, damping=bd)
-    runs = [
+    return [
         BatchRun(controller=c, environment=env, sensor=sensor, random_seed=seed)
         for c in (
             ConstantImpedance(name="IC", impedance=impedance),
@@ -77,7 +77,27 @@ def _run(draw, **robust):
             ),
         )
     ]
-    return simulate_batch(runs, duration=4.0).columns
+
+
+def _run_all(draws: list) -> list[dict]:
+    """The columns of each draw's (IC, AVIC) pair, rows 0 and 1; all in one batch call (a
+    run's result depends only on its own inputs)."""
+    runs = [run for draw in draws for run in _pair(draw)]
+    columns = simulate_batch(runs, duration=4.0).columns
+    return [
+        {
+            name: value[2 * i : 2 * i + 2]
+            if np.ndim(value) == 2 and len(value) == len(runs)
+            else value
+            for name, value in columns.items()
+        }
+        for i in range(len(draws))
+    ]
+
+
+def _run(draw, **robust):
+    """IC and AVIC (defaults, or with the ``robust`` rules overridden) on one draw."""
+    return simulate_batch(_pair(draw, **robust), duration=4.0).columns
 
 
 def _verdict(columns) -> dict:
@@ -99,7 +119,8 @@ def _verdict(columns) -> dict:
 
 @pytest.fixture(scope="module")
 def verdicts() -> dict:
-    return {name: _verdict(_run(draw)) for name, draw in DRAWS.items()}
+    columns = _run_all(list(DRAWS.values()))
+    return {name: _verdict(c) for name, c in zip(DRAWS, columns, strict=True)}
 
 
 @pytest.mark.parametrize("name", ["floor", "lagged_jump", "jump_wait", "long_fit"])
