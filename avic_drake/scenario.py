@@ -32,6 +32,7 @@ from avic_drake.control.config import (
     ControllerConfig,
 )
 from avic_drake.control.fuzzy import FuzzyDampingInference
+from avic_drake.control.noise_gain import noise_notes
 from avic_drake.control.sampled_stability import (
     SampledStabilityError,
     StabilityMargin,
@@ -177,7 +178,8 @@ class Scenario:
         ripple in (``TrimmingCell.filter_notes``), a cell visit that starts after the run
         ends (``TrimmingCell.visit_notes``), and what the sampled check passes but
         does not cover (Seraji's first press: ``baseline_loops.seraji_servo_note``; its
-        estimator memory: ``baseline_loops.seraji_memory_line``)."""
+        estimator memory: ``baseline_loops.seraji_memory_line``; the noise a fixed-gain
+        loop passes to the true force: ``noise_gain.noise_notes``)."""
         notes = self.environment.filter_notes(self.controllers)
         if self.environment.has_geometry:
             notes += self.environment.visit_notes(self.duration)
@@ -185,6 +187,30 @@ class Scenario:
         notes += [line for refused, line in self._per_seraji(seraji_memory_line) if not refused]
         notes += self._seraji_prior_notes()
         notes += self._estimator_range_notes()
+        notes += self._noise_notes()
+        return notes
+
+    def _noise_notes(self) -> list[str]:
+        """``noise_gain.noise_notes`` of every controller: a fixed-gain steady loop whose
+        ±3 σ of true force under the sensor's noise is wider than the ±2 % band of the
+        smallest f_d (the cell: the supervisor's hold force), on the k_e checked."""
+        if not self.sensor.noise_std > 0:
+            return []
+        if self.environment.has_geometry:
+            force = float(self.environment.supervisor.hold_force)
+        else:
+            force = min((f for f in self.environment.desired_force.values if f > 0), default=0)
+        stiffness_range, stiffnesses = self._checked_stiffnesses()
+        notes = []
+        for controller in self.controllers:
+            notes += noise_notes(
+                self.environment.resolve_controller(controller),
+                period=self.environment.control_period,
+                sensor=self.sensor,
+                desired_force=force,
+                stiffness_range=stiffness_range,
+                stiffnesses=stiffnesses,
+            )
         return notes
 
     def _estimator_range_notes(self) -> list[str]:

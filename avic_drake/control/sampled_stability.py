@@ -46,7 +46,8 @@ The model, read from the code (``systems/*.py``, ``control/{impedance,pi}.py``,
   anti-windup clamp is taken as inactive. The integral is 0 at the equilibrium (k_d = 0).
 * **Sensor** (``ForceSensorModel``). n = round(delay / T) samples of pure delay, then
   y_k = y_{k-1} + α (f_{k-n} - y_{k-1}) with α = 1 - exp(-T/τ). Noise does not enter a
-  linear stability check.
+  linear stability check; how much of it a stable loop passes to the true force is
+  :mod:`avic_drake.control.noise_gain`.
 * **Environment.** f = k_e max(x - x_e, 0) with x = x_c, linear while in contact. Every
   mode is checked on a grid of k_e.
 * **Fuzzy mode** (Eqs. 13-19 with Eq. 12). It is treated as the IC loop with a constant
