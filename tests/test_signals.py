@@ -58,6 +58,19 @@ def _descendants(pid: int) -> set[int]:
     return found
 
 
+class _Lines:
+    """A stream run_guarded prints into: each write appended to ``lines``."""
+
+    def __init__(self, lines: list[str]):
+        self.lines = lines
+
+    def write(self, text: str) -> None:
+        self.lines.append(text)
+
+    def flush(self) -> None:
+        pass
+
+
 def _staging(tmp_path: pathlib.Path) -> list[pathlib.Path]:
     return sorted(tmp_path.glob(".o.*-*"))
 
@@ -108,13 +121,7 @@ def test_terminated_exits_with_128_plus_the_signal() -> None:
 
 def test_an_interrupt_after_the_commit_does_not_say_nothing_written(tmp_path) -> None:
     lines: list[str] = []
-
-    class Stream:
-        def write(self, text: str) -> None:
-            lines.append(text)
-
-        def flush(self) -> None:
-            pass
+    stream = _Lines(lines)
 
     def body() -> None:
         with RunFolder(tmp_path / "o") as folder:
@@ -122,12 +129,12 @@ def test_an_interrupt_after_the_commit_does_not_say_nothing_written(tmp_path) ->
             folder.commit()
         raise KeyboardInterrupt  # e.g. during the summary printed after the swap
 
-    assert run_guarded(body, stream=Stream()) == 130
+    assert run_guarded(body, stream=stream) == 130
     message = "".join(lines).strip()
     assert message.endswith(f"after {tmp_path / 'o'} was written whole"), message
     assert (tmp_path / "o" / "metrics.json").exists()
     # The record is per command: the next one starts with nothing written.
-    assert run_guarded(lambda: (_ for _ in ()).throw(KeyboardInterrupt), stream=Stream()) == 130
+    assert run_guarded(lambda: (_ for _ in ()).throw(KeyboardInterrupt), stream=stream) == 130
     assert "".join(lines).strip().endswith("nothing written")
     assert interrupted_message(None) == "interrupted at t = 0.000 s, nothing written"
 
@@ -139,13 +146,7 @@ def test_a_signal_held_back_during_the_swap_lands_after_it(tmp_path) -> None:
     (tmp_path / "o" / "metrics.json").write_text('{"manifest": ["metrics.json", "a.csv"]}')
     (tmp_path / "o" / "a.csv").write_text("old")
     lines: list[str] = []
-
-    class Stream:
-        def write(self, text: str) -> None:
-            lines.append(text)
-
-        def flush(self) -> None:
-            pass
+    stream = _Lines(lines)
 
     real_rename = os.rename
 
@@ -162,7 +163,7 @@ def test_a_signal_held_back_during_the_swap_lands_after_it(tmp_path) -> None:
             finally:
                 os.rename = real_rename
 
-    assert run_guarded(body, stream=Stream()) == 143
+    assert run_guarded(body, stream=stream) == 143
     assert "".join(lines).strip().endswith("was written whole")
     assert sorted(p.name for p in tmp_path.iterdir()) == [".o.lock", "o"]
     assert sorted(p.name for p in (tmp_path / "o").iterdir()) == ["metrics.json"]

@@ -5,7 +5,7 @@ The sampled-loop check (:mod:`avic_drake.control.sampled_stability`) asks whethe
 poles are inside the floor; a stable loop can still amplify noise. ``ForceSensorModel``
 adds white Gaussian noise n_k (``sensor.noise_std`` = σ_n) to the measured force after its
 lag and delay, so the controller sees e_f = y + n - f_d, and n enters the closed loop of
-:func:`~avic_drake.control.sampled_loop.closed_loop_matrix` through the controller's input
+:func:`~avic_drake.control.sampled_loop.closed_loop_system` through the controller's input
 vector B, like y. The true force is f = k_e C x_c. In steady state the state covariance
 P solves the discrete Lyapunov equation P = A P Aᵀ + B_n B_nᵀ σ_n², and
 
@@ -32,7 +32,7 @@ from avic_drake.control.config import AdaptiveVariableImpedance, ConstantImpedan
 from avic_drake.control.controller_loops import controller_loops
 from avic_drake.control.duan import DuanAdaptiveImpedance
 from avic_drake.control.jung import JungAdaptiveReference
-from avic_drake.control.sampled_loop import DiscreteController, closed_loop_matrix
+from avic_drake.control.sampled_loop import DiscreteController, closed_loop_system
 from avic_drake.control.sampled_stability import SETTLING_BAND, stiffness_grid
 from avic_drake.systems.sensor import SensorParams
 
@@ -54,14 +54,9 @@ def noise_gain(
     k_e = ``stiffness``; inf for a loop that is not stable, nan for D != 0."""
     if controller.D != 0:
         return math.nan
-    a = closed_loop_matrix(controller, stiffness=stiffness, period=period, sensor=sensor)
+    a, b, c = closed_loop_system(controller, stiffness=stiffness, period=period, sensor=sensor)
     if not np.all(np.isfinite(a)) or max(abs(np.linalg.eigvals(a))) >= 1.0:
         return math.inf
-    size, nc = a.shape[0], controller.A.shape[0]
-    b = np.zeros(size)
-    b[:nc] = controller.B
-    c = np.zeros(size)
-    c[:nc] = stiffness * controller.C
     # "bilinear": the direct (Kronecker) solve warns of ill-conditioning on the badly
     # scaled [position, force] states; both agree with the impulse-response sum.
     covariance = scipy.linalg.solve_discrete_lyapunov(a, np.outer(b, b), method="bilinear")

@@ -27,6 +27,7 @@ __all__ = [
     "DiscreteController",
     "ModeLoop",
     "closed_loop_matrix",
+    "closed_loop_system",
     "impedance_controller",
     "impedance_zoh",
     "pi_controller",
@@ -230,3 +231,24 @@ def closed_loop_matrix(
     a[nc:, :nc] = np.outer(Bs, stiffness * xcmd_c)
     a[nc:, nc:] = As + np.outer(Bs, stiffness * xcmd_s)
     return a
+
+
+def closed_loop_system(
+    controller: DiscreteController,
+    *,
+    stiffness: float,
+    period: float,
+    sensor: SensorParams | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(A, b, c) of the closed loop in contact, for a controller with D = 0: A of
+    :func:`closed_loop_matrix`; b the input of a signal added to e_f (sensor noise on y;
+    a desired force f_d enters as -b); c the true force f̃ = k_e C x_c."""
+    if controller.D != 0:
+        raise ValueError("closed_loop_system: the controller's D must be 0")
+    a = closed_loop_matrix(controller, stiffness=stiffness, period=period, sensor=sensor)
+    size, nc = a.shape[0], controller.A.shape[0]
+    b = np.zeros(size)
+    b[:nc] = controller.B
+    c = np.zeros(size)
+    c[:nc] = stiffness * controller.C
+    return a, b, c

@@ -130,6 +130,7 @@ from avic_drake.control.sampled_loop import (
     DiscreteController,
     ModeLoop,
     closed_loop_matrix,
+    closed_loop_system,
 )
 from avic_drake.errors import ConfigError
 from avic_drake.systems.sensor import SensorParams
@@ -420,12 +421,10 @@ def step_remaining(
     otherwise)."""
     if controller.D != 0 or steps < 1:
         return math.nan
-    a = closed_loop_matrix(controller, stiffness=stiffness, period=period, sensor=sensor)
-    size, nc = a.shape[0], controller.A.shape[0]
-    b = np.zeros(size)
-    b[:nc] = -controller.B
-    c = np.zeros(size)
-    c[:nc] = stiffness * controller.C
+    a, noise_input, c = closed_loop_system(
+        controller, stiffness=stiffness, period=period, sensor=sensor
+    )
+    size, b = a.shape[0], -noise_input
     try:
         g = np.linalg.solve((np.eye(size) - a).T, c)
     except np.linalg.LinAlgError:
