@@ -24,6 +24,14 @@ from avic_drake.deferred_signals import signals_deferred
 from avic_drake.errors import ConfigError
 from avic_drake.run_guard import SimulationClock, run_guarded
 
+# One BLAS thread per process, set before numpy is first imported (a user's own setting
+# wins). The package's linear algebra is small (the sampled check's loops have at most a
+# few hundred states), and OpenBLAS's threads spin against each other, against the
+# --workers processes (which inherit it) and against anything else on a loaded machine:
+# `check trimming_cell --set sensor.delay=0.1` took 146 s beside two busy cores, 16 s with
+# one thread (12.7 s on an idle machine either way).
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 if TYPE_CHECKING:
     import argparse
 

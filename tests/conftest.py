@@ -1,6 +1,12 @@
 """Shared test helpers."""
 
-import pytest
+import os
+
+# As the command line does (avic_drake/cli.py): one BLAS thread per process, so the two
+# test processes (pytest-xdist) and the commands they start do not oversubscribe the CPUs.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import pytest  # noqa: E402
 
 from avic_drake.metrics import SegmentMetrics
 
