@@ -128,7 +128,11 @@ def check(
     printed for a failing one too; then the check runs and raises the same one-line
     ScenarioError as ``run`` would at load.
     """
-    from avic_drake.control.sampled_stability import MIN_DECAY_RATE, format_margins
+    from avic_drake.control.sampled_stability import (
+        MIN_DECAY_RATE,
+        format_margins,
+        hidden_pole_notes,
+    )
     from avic_drake.scenario import load_scenario
 
     name, loaded = load_scenario(
@@ -140,7 +144,7 @@ def check(
     failing = [m for m in margins if not m.passes(MIN_DECAY_RATE)]
     refused = failing or loaded.refusals()
     loops = len({(m.controller, m.mode) for m in margins})
-    for note in loaded.notes() + loaded.settling_notes():
+    for note in hidden_pole_notes(margins) + loaded.notes() + loaded.settling_notes():
         print(f"note: {note}")
     # The verdict is the last line.
     print(

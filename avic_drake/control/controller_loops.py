@@ -232,9 +232,13 @@ def _avic_loops(config: AdaptiveVariableImpedance, period: float) -> list[ModeLo
         for b in dampings
         if low <= b <= high
     ]
-    return _with_force_filter(
-        config, [ModeLoop("PI", pi_controller(imp, config.pi, period)), *fuzzy]
+    # Entered with the integral reset (the default): the integral's slow pole may be exempt
+    # from the decay floor (ModeLoop.entry_damping); carried, it is not.
+    reset = config.pi.integral_on_entry == "reset"
+    pi = ModeLoop(
+        "PI", pi_controller(imp, config.pi, period), entry_damping=imp.damping if reset else None
     )
+    return _with_force_filter(config, [pi, *fuzzy])
 
 
 _REGISTRY: dict[type, _LoopBuilder] = {

@@ -92,6 +92,13 @@ class ModeLoop:
     damping: float | None = None
     # A transient case: stability required, the decay floor waived (StabilityMargin).
     transient: bool = False
+    # For a loop entered with its extra states (the PI integral) at their equilibrium: the
+    # damping b [N s/m] of the impedance whose e_x, ė_x are its states 0 and 1. Then a
+    # stable real pole slower than the decay floor whose share of the force is below
+    # ``sampled_stability.HIDDEN_MODE_SHARE`` does not count against the floor (the paper's
+    # PI mode with the integral reset on entry: the integral's slow pole, nearly cancelled
+    # by the loop's zero). None: every pole counts.
+    entry_damping: float | None = None
 
 
 def impedance_zoh(mass: float, damping: float, period: float) -> tuple[np.ndarray, np.ndarray]:

@@ -121,6 +121,7 @@ import math
 from collections.abc import Iterable, Sequence
 
 import numpy as np
+import scipy.linalg
 
 from avic_drake.control.config import AdaptiveVariableImpedance, ConstantImpedance
 from avic_drake.control.controller_loops import controller_loops, scheduled_avic_loops
@@ -166,6 +167,11 @@ RINGING_DECAY_RATE = 1.0
 #: ... or an oscillatory pole of period at most this [s] below RINGING_DECAY_RATE, at any ζ:
 #: a full cycle within the 3 s it takes to decay to 5 % (module docstring, "Ringing floor").
 RINGING_PERIOD = 3.0
+#: A stable real pole slower than MIN_DECAY_RATE in a loop with ``entry_damping`` is not
+#: counted against the floor when its mode carries at most this fraction of the force, both
+#: in the step response of f_d and from a 1 N entry error (:func:`slow_mode_share`): half
+#: the ±2 % settling band.
+HIDDEN_MODE_SHARE = 0.01
 #: Environment stiffness range [N/m] used when nothing is declared ("unknown stiffness").
 DEFAULT_STIFFNESS_RANGE = (50.0, 1e5)
 #: Log-spaced stiffness points over a range (the scenario's exact values are added).
@@ -200,6 +206,10 @@ class StabilityMargin:
     # The least-decaying ringing pole z (:func:`ringing_pole`) of a loop that runs as
     # checked; None if there is none.
     ringing_pole: complex | None = None
+    # A stable pole slower than the floor that is not counted (HIDDEN_MODE_SHARE), and its
+    # share of the force; the radius and dominant pole above are those of the others.
+    hidden_pole: complex | None = None
+    hidden_share: float | None = None
 
     @property
     def stable(self) -> bool:
@@ -269,6 +279,55 @@ def ringing_pole(poles: Iterable[complex], period: float) -> complex | None:
     return None if worst is None else worst[1]
 
 
+def slow_mode_share(
+    a: np.ndarray, b: np.ndarray, c: np.ndarray, *, stiffness: float, damping: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """(poles, share of each mode in the true force) of the closed loop (A, b, c) of
+    ``sampled_loop.closed_loop_system``: for mode i with right and left eigenvectors v, w
+    (w v = 1), the larger of |(c v)(w b)| / |1 - z| over the final value of a step of f_d
+    (its term in the step response) and |c v| (|w_0| / k_e + |w_1| / b) (a 1 N entry error:
+    e_x = 1 N / k_e and the velocity 1 N gives the impedance, ė_x = 1 N / b). inf where
+    the eigenvectors are ill-conditioned or the final value is 0."""
+    poles, left, right = scipy.linalg.eig(a, left=True, right=True)
+    final = c @ np.linalg.solve(np.eye(len(a)) - a, b)
+    shares = np.full(len(poles), np.inf)
+    if not (np.isfinite(final) and abs(final) > 0):
+        return poles, shares
+    for i, z in enumerate(poles):
+        v, w = right[:, i], left[:, i].conj()
+        scale = w @ v
+        if abs(scale) < 1e-12 or abs(1 - z) < 1e-15:
+            continue
+        w = w / scale
+        step = abs((c @ v) * (w @ b) / (1 - z)) / abs(final)
+        entry = abs(c @ v) * (abs(w[0]) / stiffness + abs(w[1]) / damping)
+        shares[i] = max(step, entry)
+    return poles, shares
+
+
+def _loop_poles(loop: ModeLoop, a: np.ndarray, stiffness: float, period: float, sensor):
+    """(poles counted, the hidden pole and its share or (None, None)) of one loop."""
+    if loop.entry_damping is None:
+        return np.linalg.eigvals(a), None, None
+    _, noise_input, c = closed_loop_system(
+        loop.controller, stiffness=stiffness, period=period, sensor=sensor
+    )
+    poles, shares = slow_mode_share(
+        a, -noise_input, c, stiffness=stiffness, damping=loop.entry_damping
+    )
+    floor = math.exp(-MIN_DECAY_RATE * period)
+    hidden = (
+        (abs(poles.imag) < 1e-12)
+        & (poles.real > floor)
+        & (poles.real < 1.0)
+        & (shares <= HIDDEN_MODE_SHARE)
+    )
+    if not hidden.any() or hidden.all():
+        return poles, None, None
+    worst = int(np.argmax(np.where(hidden, poles.real, -np.inf)))
+    return poles[~hidden], complex(poles[worst]), float(shares[worst])
+
+
 def _dominant(poles: np.ndarray) -> tuple[float, complex]:
     radii = np.abs(poles)
     top = radii.max()
@@ -322,7 +381,8 @@ def analyze_loop(
 
     ``loops`` is a single controller (then ``mode`` names it), or ModeLoops; several
     ModeLoops with the same mode form a family (the fuzzy frozen-damping grid) and the
-    one with the largest |z| is reported.
+    one with the largest |z| is reported. A loop with ``entry_damping`` leaves out a slow
+    pole its force does not show (HIDDEN_MODE_SHARE; ``hidden_pole`` names it).
     """
     if isinstance(loops, DiscreteController):
         if mode is None:
@@ -341,12 +401,11 @@ def analyze_loop(
             worst = None
             ringing = None
             for loop in family:
-                poles = np.linalg.eigvals(
-                    closed_loop_matrix(loop.controller, stiffness=k, period=period, sensor=sensor)
-                )
+                a = closed_loop_matrix(loop.controller, stiffness=k, period=period, sensor=sensor)
+                poles, hidden, share = _loop_poles(loop, a, k, period, sensor)
                 radius, pole = _dominant(poles)
                 if worst is None or radius > worst[0]:
-                    worst = (radius, pole, loop.damping, loop.transient)
+                    worst = (radius, pole, loop.damping, loop.transient, hidden, share)
                 if loop.damping is None and not loop.transient:
                     candidate = ringing_pole(poles, period)
                     if candidate is not None and (ringing is None or abs(candidate) > abs(ringing)):
@@ -362,6 +421,8 @@ def analyze_loop(
                     damping=worst[2],
                     transient=worst[3],
                     ringing_pole=ringing,
+                    hidden_pole=worst[4],
+                    hidden_share=worst[5],
                 )
             )
     return margins
@@ -558,6 +619,31 @@ def check_controller(
     )
     check_margins(margins, min_decay_rate)
     return margins
+
+
+def hidden_pole_notes(margins: Sequence[StabilityMargin]) -> list[str]:
+    """One line per (controller, mode) whose margins left out a slow pole
+    (``hidden_pole``), on the k_e where its share is largest: what ``check`` says about
+    the poles the decay floor did not count."""
+    worst: dict[tuple[str, str], StabilityMargin] = {}
+    for m in margins:
+        if m.hidden_pole is None:
+            continue
+        key = (m.controller, m.mode)
+        if key not in worst or m.hidden_share > worst[key].hidden_share:
+            worst[key] = m
+    lines = []
+    for (controller, mode), m in worst.items():
+        z = m.hidden_pole
+        decay = -math.log(abs(z)) / m.period
+        lines.append(
+            f"{controller}: {mode} mode's pole z = {z.real:.8g} (decay {decay:.4g} 1/s, below "
+            f"the floor {MIN_DECAY_RATE:g} 1/s) on k_e = {m.stiffness:.6g} N/m carries "
+            f"{100 * m.hidden_share:.2g} % of the force (a step of f_d, a 1 N entry error), at "
+            f"most {100 * HIDDEN_MODE_SHARE:g} %: the loop's zero nearly cancels it (the "
+            "integral, reset on entry), so the floor does not count it"
+        )
+    return lines
 
 
 def format_margins(
