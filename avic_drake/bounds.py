@@ -40,9 +40,10 @@ costs behind them (this 2-core machine):
   breakpoints and the cell's milling times are at most that; breakpoints are at least
   ``MIN_SCHEDULE_SPACING`` (1e-6 s, a thousandth of the 1 kHz period) apart, so the
   zero-order-hold trajectory Drake samples (``systems/schedule_source.py``) keeps them in
-  order; every force input (f_d, the cell's hold force and limits, panel pushes) is at most
-  ``MAX_FORCE`` (1e5 N, ten tonnes-force: no supported panel survives it) in magnitude, so no
-  product of forces and velocities overflows a float mid-run.
+  order, and at most ``MAX_SCHEDULE_POINTS`` (1000) per schedule; every force input (f_d,
+  the cell's hold force and limits, panel pushes, the sensor's noise) is at most
+  ``MAX_FORCE`` (1e5 N, ten tonnes-force: no supported panel survives it) in magnitude, so
+  no product of forces and velocities overflows a float mid-run.
 - **Long runs** start with a note on stderr (``avic-drake: note: ...``) giving the
   estimated wall time and log size when the estimate exceeds ``LONG_RUN_NOTE_SECONDS``
   (10 minutes): the largest cell run is about 55 minutes per controller.
@@ -72,6 +73,10 @@ MAX_CONTROL_PERIOD = 0.01
 MAX_RUN_TIME = MAX_CONTROL_STEPS * MAX_CONTROL_PERIOD
 #: Least spacing of two consecutive schedule breakpoints [s].
 MIN_SCHEDULE_SPACING = 1e-6
+#: Most breakpoints of one schedule: each is a segment of the metrics table and of the
+#: plots, and each stiffness a k_e the sampled check analyses (30 000 hung a 0.05 s run's
+#: load; 1000 cost about 15 s of plotting and 5 s of checking).
+MAX_SCHEDULE_POINTS = 1000
 #: Largest magnitude of any force input [N] (desired force, hold force, limits, pushes).
 MAX_FORCE = 1e5
 #: Why, in a message on MAX_FORCE.

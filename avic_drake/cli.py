@@ -58,11 +58,20 @@ USER_ERRORS = (ConfigError,)
 def _parser() -> argparse.ArgumentParser:
     import argparse
 
-    parser = argparse.ArgumentParser(
+    class OneLineParser(argparse.ArgumentParser):
+        """A usage error is a ConfigError: one ``avic-drake: error:`` line and exit 2, as
+        for any other bad input (argparse prints its usage block and a line of its own)."""
+
+        def error(self, message: str):
+            command = self.prog.split(" ", 1)[1] if " " in self.prog else ""
+            where = f"{command}: " if command else ""
+            raise ConfigError(f"{where}{message} (see {self.prog} --help)")
+
+    parser = OneLineParser(
         prog="avic-drake",
         description="Adaptive variable impedance control (Fuzzy-PI) for a trimming cell.",
     )
-    commands = parser.add_subparsers(dest="command", required=True)
+    commands = parser.add_subparsers(dest="command", required=True, parser_class=OneLineParser)
     run = commands.add_parser("run", help="run every controller of a scenario")
     run.add_argument("scenario", help="a built-in name (see `avic-drake list`) or a YAML file")
     run.add_argument(
@@ -430,8 +439,8 @@ def main(argv: list[str] | None = None) -> int:
     clock = SimulationClock()
 
     def body() -> None:
-        # Parsed inside run_guarded too: a Ctrl-C anywhere is one line and exit 130
-        # (argparse's own usage errors still exit 2 with its usage line).
+        # Parsed inside run_guarded too: a Ctrl-C anywhere is one line and exit 130, and a
+        # usage error one line and exit 2 (OneLineParser).
         args = _parser().parse_args(argv)
         with signals_deferred():
             for module in COMMAND_MODULES.get(args.command, ()):

@@ -172,11 +172,19 @@ class ComparisonMatrix:
             if name in names[:i]:
                 raise MatrixError(f"scenarios[{i}].name: {name!r} is used twice")
         controllers = [c.name for c in self.controllers]
+        tuned: dict[str, int] = {}
         for i, grid in enumerate(self.tuning):
             if grid.controller not in controllers:
                 raise MatrixError(
                     f"tuning[{i}].controller: {grid.controller!r} is not one of {controllers}"
                 )
+            if grid.controller in tuned:
+                raise MatrixError(
+                    f"tuning[{i}].controller: {grid.controller!r} is tuned by "
+                    f"tuning[{tuned[grid.controller]}] already (one grid per controller: put "
+                    "every parameter in one grid's parameters)"
+                )
+            tuned[grid.controller] = i
             if not grid.parameters:
                 raise MatrixError(f"tuning[{i}].parameters: at least one is needed")
             check_parameters(grid.parameters, f"tuning[{i}].parameters", error=MatrixError)

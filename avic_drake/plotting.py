@@ -282,6 +282,11 @@ def plot_tracking_error(
     return figure
 
 
+#: Above this many segments the comparison chart labels every n-th segment only and leaves
+#: the "not settled" marks out (a 500-step schedule drew 12 500 texts, 25 s).
+LABELLED_SEGMENTS = 24
+
+
 def plot_comparison(
     runs: Sequence[ControllerRun],
     *,
@@ -291,9 +296,10 @@ def plot_comparison(
     """Bar charts of per-segment metrics (one panel per metric, one bar per controller).
 
     A segment that never settles into the ±2 % band has no settling time; its bar is
-    left out and marked "not settled". Runs may have different numbers of segments (a cell
-    run that lost contact, hit the safety limit or was cut short has more or fewer holds);
-    the i-th segments stand side by side, labelled from the run with the most.
+    left out and marked "not settled" (unmarked above LABELLED_SEGMENTS segments). Runs
+    may have different numbers of segments (a cell run that lost contact, hit the safety
+    limit or was cut short has more or fewer holds); the i-th segments stand side by side,
+    labelled from the run with the most.
     """
     unknown = [m for m in metrics if m not in COMPARISON_METRICS]
     if unknown:
@@ -310,7 +316,7 @@ def plot_comparison(
             offset = (k - (len(runs) - 1) / 2) * width
             axes.bar(x[: len(values)] + offset, heights, width, label=run.name)
             for i, v in enumerate(values):
-                if v is None:
+                if v is None and len(x) <= LABELLED_SEGMENTS:
                     axes.text(
                         x[i] + offset,
                         0.02,
@@ -321,7 +327,12 @@ def plot_comparison(
                         fontsize=7,
                         color="tab:red",
                     )
-        axes.set_xticks(x, _segment_labels(longest))
+        labels = _segment_labels(longest)
+        if len(x) > LABELLED_SEGMENTS:  # a label per segment would be unreadable (and slow)
+            step = int(np.ceil(len(x) / LABELLED_SEGMENTS))
+            axes.set_xticks(x[::step], labels[::step], fontsize=6, rotation=90)
+        else:
+            axes.set_xticks(x, labels)
         axes.set_title(COMPARISON_METRICS[metric], fontsize="medium")
         axes.grid(alpha=0.3, axis="y")
     panels[0].legend(fontsize="small")

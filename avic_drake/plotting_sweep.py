@@ -69,7 +69,8 @@ def plot_sweep_summary(rows: Sequence[dict], parameters: Sequence[str]) -> Figur
         axes.grid(alpha=0.3)
     for axes in panels[len(parameters) :]:
         axes.set_visible(False)
-    panels[0].legend(fontsize="small")
+    if panels[0].get_legend_handles_labels()[0]:  # none when no run has a finite cost
+        panels[0].legend(fontsize="small")
     return figure
 
 

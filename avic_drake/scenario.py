@@ -12,6 +12,7 @@ Overrides (``avic-drake run NAME --set controllers[1].switch.threshold=0.5``, or
 
 import copy
 import dataclasses
+import functools
 import pathlib
 import typing
 from collections.abc import Callable
@@ -59,6 +60,19 @@ BUILTIN_DIR = pathlib.Path(__file__).parent / "scenarios"
 
 class ScenarioError(ConfigError):
     """A scenario cannot be loaded or breaks a rule; the message says which and where."""
+
+
+def _quiet_arithmetic(method: Callable) -> Callable:
+    """Run a check's method with numpy's overflow warnings off: its figures on absurd inputs
+    (1e7 N/m, 1e300 gains) are non-finite, judged as such, never a warning on stderr
+    beside the one line."""
+
+    @functools.wraps(method)
+    def quiet(*args, **kwargs):
+        with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+            return method(*args, **kwargs)
+
+    return quiet
 
 
 @dataclasses.dataclass(kw_only=True)
@@ -166,12 +180,14 @@ class Scenario:
                     results.append(result)
         return results
 
+    @_quiet_arithmetic
     def refusals(self) -> list[str]:
         """What the sampled check refuses beyond the margins, one line each: Seraji's RLS
         memory against the loop dead time on a lightly damped impedance
         (``baseline_loops.seraji_memory_line``). ``validate`` raises the first."""
         return [line for refused, line in self._per_seraji(seraji_memory_line) if refused]
 
+    @_quiet_arithmetic
     def notes(self) -> list[str]:
         """What loads but deserves a word, one line each; printed by ``check`` and, on
         stderr, by ``run``: a force filter window that leaves the cell's tooth-passing
@@ -259,6 +275,7 @@ class Scenario:
                     notes.append(note)
         return notes
 
+    @_quiet_arithmetic
     def settling_notes(self) -> list[str]:
         """``sampled_stability.settling_notes`` of every controller over the shortest
         segment of constant f_d and k_e (reduced plant; the cell's holds are the

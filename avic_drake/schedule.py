@@ -3,7 +3,7 @@
 import bisect
 import dataclasses
 
-from avic_drake.bounds import MAX_RUN_TIME, MIN_SCHEDULE_SPACING
+from avic_drake.bounds import MAX_RUN_TIME, MAX_SCHEDULE_POINTS, MIN_SCHEDULE_SPACING
 from avic_drake.errors import ConfigError
 from avic_drake.validation import Rule, check_finite
 
@@ -24,7 +24,8 @@ class Schedule:
     """A piecewise-constant signal: ``values[i]`` holds from ``times[i]`` on."""
 
     # Breakpoints [s]: the first one 0, each at least MIN_SCHEDULE_SPACING (1e-6 s) after the
-    # one before, none after MAX_RUN_TIME (2e4 s, the longest run; avic_drake.bounds).
+    # one before, none after MAX_RUN_TIME (2e4 s, the longest run; avic_drake.bounds); at
+    # most MAX_SCHEDULE_POINTS (1000) of them.
     times: list[float] = dataclasses.field(default_factory=lambda: [0.0])
     # The value from each breakpoint on (unit of the signal); one per time.
     values: list[float] = dataclasses.field(default_factory=lambda: [0.0])
@@ -45,6 +46,12 @@ class Schedule:
             raise ScheduleError(
                 f"{name}: times and values must be non-empty and of equal length "
                 f"(got {len(self.times)} times, {len(self.values)} values)"
+            )
+        if len(self.times) > MAX_SCHEDULE_POINTS:
+            raise ScheduleError(
+                f"{name}: at most {MAX_SCHEDULE_POINTS} breakpoints (each is a segment of the "
+                f"metrics and a value the load check analyses; avic_drake.bounds), got "
+                f"{len(self.times)}"
             )
         if self.times[0] != 0:
             raise ScheduleError(f"{name}.times must start at 0, got {self.times[0]}")

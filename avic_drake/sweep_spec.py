@@ -40,6 +40,7 @@ import dataclasses
 import itertools
 import math
 import pathlib
+import re
 
 import numpy as np
 
@@ -181,7 +182,29 @@ def check_parameters(
                 f"{where}[{i}].path: {parameter.path!r} is listed twice (first as "
                 f"{where}[{paths.index(parameter.path)}]); vary each path once"
             )
+        for j, earlier in enumerate(paths):
+            if _paths_overlap(earlier, parameter.path):
+                raise error(
+                    f"{where}[{i}].path: {parameter.path!r} varies what {where}[{j}] "
+                    f"({earlier!r}) varies too, so one would silently win; vary it once"
+                )
         paths.append(parameter.path)
+
+
+_CONTROLLER_PATH = re.compile(r"^controllers\[(\*|\d+)\]\.(.+)$")
+
+
+def _paths_overlap(a: str, b: str) -> bool:
+    """Whether two ``--set`` paths can set the same field: the same field (or one inside
+    the other) of the same controller, ``controllers[*]`` meaning every one."""
+    ma, mb = _CONTROLLER_PATH.match(a), _CONTROLLER_PATH.match(b)
+    if ma and mb:
+        if "*" not in (ma[1], mb[1]) and ma[1] != mb[1]:
+            return False
+        a, b = ma[2], mb[2]
+    elif ma or mb:
+        return False
+    return a == b or a.startswith(b + ".") or b.startswith(a + ".")
 
 
 @dataclasses.dataclass(kw_only=True)

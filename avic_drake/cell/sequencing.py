@@ -66,7 +66,7 @@ AXIS_PHASES = (Phase.APPROACH, Phase.HOLD, Phase.REAPPROACH, Phase.RETRACT, Phas
 class SupervisorParams:
     """Motion and force limits of the support sequence (units in each comment)."""
 
-    # Standoff before the support point along n at the end of a move [m]; > 0.
+    # Standoff before the support point along n at the end of a move [m]; in (0, 1].
     standoff: float = 0.030
     # Approach speed of the reference along n [m/s]; > 0.
     approach_speed: float = 0.020
@@ -84,7 +84,8 @@ class SupervisorParams:
     contact_loss_time: float = 0.050
     # Safety limit on desired and measured force [N]; 0 = 3 x hold_force; <= MAX_FORCE.
     safety_force_limit: float = 0.0
-    # Deepest reference/command along n that is checked for reachability at build [m].
+    # Deepest reference/command along n that is checked for reachability at build [m];
+    # in (0, 1].
     reach_depth: float = 0.040
 
     @property
@@ -106,6 +107,10 @@ class SupervisorParams:
         # Forces [N]: at most MAX_FORCE (avic_drake.bounds), as every force input.
         force = Rule(lo=0.0, hi=MAX_FORCE, lo_open=True, unit="N", why=FORCE_WHY)
         rules.update(contact_threshold=force, hold_force=force)
+        # Lengths along n [m]: at most 1 m (the cell is about 2 m across; 1e300 overflowed
+        # the reachability message).
+        length = Rule(lo=0.0, hi=1.0, lo_open=True, unit="m", why="the cell's scale")
+        rules.update(standoff=length, reach_depth=length)
         rules["safety_force_limit"] = Rule(lo=0.0, hi=MAX_FORCE, unit="N", why=FORCE_WHY)
         check_fields(self, prefix, rules)
         if not self.hold_force > self.contact_threshold:

@@ -28,6 +28,7 @@ import dataclasses
 
 import numpy as np
 
+from avic_drake.bounds import MAX_FORCE
 from avic_drake.control.errors import ControllerConfigError
 from avic_drake.control.impedance import ImpedanceParams
 from avic_drake.control.sampled_impedance import zoh_impedance
@@ -56,9 +57,9 @@ class SerajiIndirectAdaptive:
     name: str = "Seraji1997"
     # Target impedance m_d, b_d and k_d (``stiffness``).
     impedance: SerajiImpedanceParams = dataclasses.field(default_factory=SerajiImpedanceParams)
-    # RLS forgetting factor λ_f in (0, 1]; memory ≈ period / (1 - λ_f).
+    # RLS forgetting factor λ_f in [0.5, 1]; memory ≈ period / (1 - λ_f).
     forgetting: float = 0.995
-    # k̂_e before any contact sample [N/m]; > 0.
+    # k̂_e before any contact sample [N/m]; >= 1e-3.
     initial_stiffness: float = 1000.0
     # Prior standard deviation of k̂_e [N/m] (RLS covariance, unit force noise); > 0.
     stiffness_std: float = 1e5
@@ -68,7 +69,7 @@ class SerajiIndirectAdaptive:
     force_std: float = 0.01
     # A measured force above this means contact, and feeds the estimator [N]; > 0.
     contact_threshold: float = 0.2
-    # Lower bound on k̂_e [N/m] (keeps f_d / k̂_e finite); > 0.
+    # Lower bound on k̂_e [N/m] (keeps f_d / k̂_e finite); >= 1e-3.
     minimum_stiffness: float = 10.0
 
     def validate(self, period: float | None = None) -> None:
@@ -79,16 +80,22 @@ class SerajiIndirectAdaptive:
             self,
             self.name,
             {
-                "forgetting": Rule(lo=0.0, hi=1.0, lo_open=True),
-                "initial_stiffness": Rule(lo=0.0, lo_open=True, unit="N/m"),
+                "forgetting": Rule(
+                    lo=0.5, hi=1.0, why="an RLS memory 1 / (1 - forgetting) of >= 2 samples"
+                ),
+                "initial_stiffness": Rule(
+                    lo=1e-3, unit="N/m", why="f_d / k̂_e must stay a position"
+                ),
                 "stiffness_std": Rule(
                     lo=0.0, lo_open=True, hi=1e9, unit="N/m", why="its square is the RLS prior"
                 ),
                 "force_std": Rule(
                     lo=0.0, lo_open=True, hi=1e6, unit="N", why="its square is the RLS prior"
                 ),
-                "contact_threshold": Rule(lo=0.0, lo_open=True, unit="N"),
-                "minimum_stiffness": Rule(lo=0.0, lo_open=True, unit="N/m"),
+                "contact_threshold": Rule(lo=0.0, lo_open=True, hi=MAX_FORCE, unit="N"),
+                "minimum_stiffness": Rule(
+                    lo=1e-3, unit="N/m", why="f_d / k̂_e must stay a position"
+                ),
             },
             error=ControllerConfigError,
         )

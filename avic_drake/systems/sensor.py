@@ -14,6 +14,7 @@ from pydrake.systems.framework import (
 )
 from pydrake.systems.primitives import ConstantVectorSource, RandomSource
 
+from avic_drake.bounds import FORCE_WHY, MAX_FORCE
 from avic_drake.control.errors import ControllerConfigError
 from avic_drake.sensing import (
     NOISE_SEED_INTERVAL,
@@ -35,7 +36,7 @@ class SensorParams:
     lag_time_constant: float = 0.0
     # Transport delay [s], rounded to whole control periods; 0 = none.
     delay: float = 0.0
-    # Standard deviation of additive white Gaussian noise [N]; 0 = none.
+    # Standard deviation of additive white Gaussian noise [N]; 0 = none; <= MAX_FORCE.
     noise_std: float = 0.0
 
     def validate(self, prefix: str = "sensor") -> None:
@@ -46,7 +47,7 @@ class SensorParams:
             {
                 "lag_time_constant": Rule(lo=0.0, unit="s"),
                 "delay": Rule(lo=0.0, unit="s"),
-                "noise_std": Rule(lo=0.0, unit="N"),
+                "noise_std": Rule(lo=0.0, hi=MAX_FORCE, unit="N", why=FORCE_WHY),
             },
             error=ControllerConfigError,
         )
