@@ -258,7 +258,7 @@ def test_dask_address_form_and_connection_are_one_line(tmp_path, capsys, no_runs
     [
         (
             "values: [0.0, -1.0, .nan]",
-            ("variant 1 (sensor.noise_std=-1)", "must be finite and >= 0", "got -1"),
+            ("variant 1 (sensor.noise_std=-1)", "must be finite and in [0, 100000]", "got -1"),
         ),
         ("values: [0.0, .nan]", ("variant 1 (sensor.noise_std=.nan)", "got nan")),
         ('choices: ["0.0", "abc"]', ("variant 1 (sensor.noise_std=abc)", "'abc'")),
