@@ -158,7 +158,7 @@ class Scenario:
 
     def _checked_stiffnesses(self) -> tuple[tuple[float, float] | None, tuple[float, ...]]:
         """(range or None, exact k_e values) the check covers, as hashable tuples."""
-        stiffness_range, stiffnesses = self.environment.stability_stiffnesses()
+        stiffness_range, stiffnesses = self.environment.stability_stiffnesses(self.duration)
         return (None if stiffness_range is None else tuple(stiffness_range)), tuple(stiffnesses)
 
     def _per_seraji(self, rule: Callable) -> list:

@@ -132,6 +132,19 @@ def test_environments_declare_their_stiffnesses():
         ss.DEFAULT_STIFFNESS_RANGE,
         [],
     )
+    # A breakpoint at or after the run's end is never reached, so it is not checked.
+    env.stiffness_range = []
+    assert env.stability_stiffnesses(duration=1.0) == (None, [500.0])
+    assert env.stability_stiffnesses(duration=1.001) == (None, [500.0, 1000.0])
+
+
+def test_a_stiffness_the_run_never_reaches_is_not_refused(capsys):
+    """A 1 s run of a schedule that steps to 1e7 N/m at 2 s (unstable there at 1 kHz) was
+    refused; the full 3 s run still is."""
+    step = "environment.stiffness={times: [0.0, 2.0], values: [500.0, 1e7]}"
+    assert main(["check", "paper_6_1", "--set", "duration=1", "--set", step]) == 0
+    assert main(["check", "paper_6_1", "--set", step]) == 2
+    assert "PI mode unstable at k_e = 1e+07 N/m" in capsys.readouterr().err
 
 
 def test_a_declared_range_is_checked():

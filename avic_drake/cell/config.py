@@ -197,7 +197,9 @@ class TrimmingCell:
         """No schedule segments: a cell run's segments are the holds its elements report."""
         return []
 
-    def stability_stiffnesses(self) -> tuple[tuple[float, float] | None, list[float]]:
+    def stability_stiffnesses(
+        self, duration: float | None = None
+    ) -> tuple[tuple[float, float] | None, list[float]]:
         """(range, exact k_e values) the sampled-loop check covers: ``stiffness_range``,
         or DEFAULT_STIFFNESS_RANGE when it is empty; no exact values (the cell has no
         stiffness schedule)."""

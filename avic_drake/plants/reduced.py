@@ -150,11 +150,16 @@ class ReducedEnvironment:
         """None: the reduced plant has no cutting-force ripple."""
         return []
 
-    def stability_stiffnesses(self) -> tuple[tuple[float, float] | None, list[float]]:
+    def stability_stiffnesses(
+        self, duration: float | None = None
+    ) -> tuple[tuple[float, float] | None, list[float]]:
         """(range, exact k_e values) the sampled-loop check covers: every k_e the stiffness
-        schedule runs, plus ``stiffness_range`` if one is declared (None otherwise)."""
+        schedule runs (within ``duration`` [s] if given: a breakpoint at or after the end is
+        never reached), plus ``stiffness_range`` if one is declared (None otherwise)."""
         declared = tuple(self.stiffness_range) if self.stiffness_range else None
-        return declared, sorted(set(self.stiffness.values))
+        pairs = zip(self.stiffness.times, self.stiffness.values, strict=True)
+        reached = [k for t, k in pairs if duration is None or t < duration or t == 0]
+        return declared, sorted(set(reached))
 
     def MakeSimulation(self, *, sensor: SensorParams, controller: ControllerConfig, meshcat=None):
         """The plant around ``controller`` as an EnvironmentHandle (``meshcat`` is unused)."""
