@@ -331,7 +331,13 @@ def compare_command(
     own folder, comparison_report.COMPARISON_FOLDER) and the fan-out options are checked
     before anything runs; the folder's files appear only when all are written.
     """
-    from avic_drake.comparison import apply_gains, load_gains, load_matrix, run_comparison
+    from avic_drake.comparison import (
+        apply_gains,
+        load_gains,
+        load_matrix,
+        run_comparison,
+        tuning_notes,
+    )
     from avic_drake.comparison_report import COMPARISON_FOLDER, format_markdown, write_comparison
 
     given = load_gains(gains) if gains is not None else None
@@ -354,6 +360,8 @@ def compare_command(
             progress=sys.stderr.isatty(),
             include_training=include_training,
         )
+        for note in tuning_notes(result):
+            print(f"avic-drake: note: {note}", file=sys.stderr)
         print(format_markdown(result))
         write_comparison(result, folder.staging)
         for name in folder.commit():

@@ -387,6 +387,23 @@ def tune_controllers(
     return gains, results
 
 
+def tuning_notes(comparison: "ComparisonResult") -> list[str]:
+    """One line per tuned controller whose chosen gains are not stable on every training
+    scenario: no candidate of its grid was, so the least unstable one is used."""
+    notes = []
+    training = len(comparison.matrix.training_indices())
+    for controller, result in comparison.tuning.items():
+        unstable = int(result.best.get("unstable_scenarios", 0) or 0)
+        if unstable:
+            shown = ", ".join(f"{p}={result.best[p]:g}" for p in result.parameters)
+            notes.append(
+                f"{controller}: no candidate of its tuning grid is stable on every training "
+                f"scenario; the least unstable one ({shown}, unstable on {unstable} of "
+                f"{training}) is used: widen the grid"
+            )
+    return notes
+
+
 #: The target impedance every controller of a comparison shares (m_d, b_d): a scenario's
 #: ``set`` varies it (bd_10_plane_steps), a tuned gain may not (it would compare one
 #: controller on another impedance). Seraji's own target stiffness k_d is a gain.

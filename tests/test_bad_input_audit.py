@@ -178,3 +178,33 @@ parameters:
     code = cli.main(["sweep", str(spec), "--workers", "1", "--output", str(tmp_path / "o")])
     err = capfd.readouterr().err
     assert code == 0 and "Warning" not in err, err
+
+
+def test_compare_notes_a_tuned_gain_that_no_training_scenario_holds(capsys, tmp_path) -> None:
+    """σ = 5e-3 is Duan's only candidate and it is not stable on the training scenario: the
+    table's `stable` column said so, the command did not."""
+    matrix = _write(
+        tmp_path,
+        "m.yaml",
+        """
+base: paper_6_1
+duration: 0.3
+controllers:
+  - !ConstantImpedance {name: IC}
+  - !DuanAdaptiveImpedance {name: Duan2018}
+tuning:
+  - controller: Duan2018
+    parameters:
+      - {path: sigma, values: [5.0e-3]}
+scenarios:
+  - {name: a, set: ['sensor.noise_std=0.0']}
+  - {name: b, set: ['sensor.noise_std=0.01']}
+""",
+    )
+    code = cli.main(["compare", str(matrix), "--workers", "1", "--output", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert code == 0
+    assert (
+        "avic-drake: note: Duan2018: no candidate of its tuning grid is stable on every "
+        "training scenario; the least unstable one (sigma=0.005, unstable on 1 of 1) is used"
+    ) in err
