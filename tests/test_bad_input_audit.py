@@ -17,6 +17,21 @@ controllers:
 """
 
 
+def _duan_matrix(grids: list[list[float]], *, duration: float) -> str:
+    """A two-scenario matrix (IC, Duan2018) with one tuning grid of σ per list."""
+    tuning = "".join(
+        f"  - controller: Duan2018\n    parameters:\n      - {{path: sigma, values: {g}}}\n"
+        for g in grids
+    )
+    return (
+        f"base: paper_6_1\nduration: {duration}\ncontrollers:\n"
+        "  - !ConstantImpedance {name: IC}\n  - !DuanAdaptiveImpedance {name: Duan2018}\n"
+        f"tuning:\n{tuning}scenarios:\n"
+        "  - {name: a, set: ['sensor.noise_std=0.0']}\n"
+        "  - {name: b, set: ['sensor.noise_std=0.01']}\n"
+    )
+
+
 def _write(tmp_path: pathlib.Path, name: str, text: str) -> pathlib.Path:
     path = tmp_path / name
     path.write_text(text)
@@ -111,23 +126,7 @@ def test_a_controller_tuned_by_two_grids_is_refused(capsys, tmp_path) -> None:
     matrix = _write(
         tmp_path,
         "m.yaml",
-        """
-base: paper_6_1
-duration: 0.1
-controllers:
-  - !ConstantImpedance {name: IC}
-  - !DuanAdaptiveImpedance {name: Duan2018}
-tuning:
-  - controller: Duan2018
-    parameters:
-      - {path: sigma, values: [1.0e-4, 1.0e-3]}
-  - controller: Duan2018
-    parameters:
-      - {path: sigma, values: [5.0e-3]}
-scenarios:
-  - {name: a, set: ['sensor.noise_std=0.0']}
-  - {name: b, set: ['sensor.noise_std=0.01']}
-""",
+        _duan_matrix([[1.0e-4, 1.0e-3], [5.0e-3]], duration=0.1),
     )
     refused(
         capsys,
@@ -186,20 +185,7 @@ def test_compare_notes_a_tuned_gain_that_no_training_scenario_holds(capsys, tmp_
     matrix = _write(
         tmp_path,
         "m.yaml",
-        """
-base: paper_6_1
-duration: 0.3
-controllers:
-  - !ConstantImpedance {name: IC}
-  - !DuanAdaptiveImpedance {name: Duan2018}
-tuning:
-  - controller: Duan2018
-    parameters:
-      - {path: sigma, values: [5.0e-3]}
-scenarios:
-  - {name: a, set: ['sensor.noise_std=0.0']}
-  - {name: b, set: ['sensor.noise_std=0.01']}
-""",
+        _duan_matrix([[5.0e-3]], duration=0.3),
     )
     code = cli.main(["compare", str(matrix), "--workers", "1", "--output", str(tmp_path / "o")])
     err = capsys.readouterr().err
