@@ -50,7 +50,7 @@ def noise_gain(
     sensor: SensorParams | None = None,
 ) -> float:
     """σ_f / σ_n: the steady-state standard deviation of the true contact force per unit
-    standard deviation of white sensor noise, for the loop of ``closed_loop_matrix`` on
+    standard deviation of white sensor noise, for the loop of ``closed_loop_system`` on
     k_e = ``stiffness``; inf for a loop that is not stable, nan for D != 0."""
     if controller.D != 0:
         return math.nan

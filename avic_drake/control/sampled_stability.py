@@ -305,11 +305,12 @@ def slow_mode_share(
     return poles, shares
 
 
-def _loop_poles(loop: ModeLoop, a: np.ndarray, stiffness: float, period: float, sensor):
+def _loop_poles(loop: ModeLoop, stiffness: float, period: float, sensor):
     """(poles counted, the hidden pole and its share or (None, None)) of one loop."""
     if loop.entry_damping is None:
+        a = closed_loop_matrix(loop.controller, stiffness=stiffness, period=period, sensor=sensor)
         return np.linalg.eigvals(a), None, None
-    _, noise_input, c = closed_loop_system(
+    a, noise_input, c = closed_loop_system(
         loop.controller, stiffness=stiffness, period=period, sensor=sensor
     )
     poles, shares = slow_mode_share(
@@ -401,8 +402,7 @@ def analyze_loop(
             worst = None
             ringing = None
             for loop in family:
-                a = closed_loop_matrix(loop.controller, stiffness=k, period=period, sensor=sensor)
-                poles, hidden, share = _loop_poles(loop, a, k, period, sensor)
+                poles, hidden, share = _loop_poles(loop, k, period, sensor)
                 radius, pole = _dominant(poles)
                 if worst is None or radius > worst[0]:
                     worst = (radius, pole, loop.damping, loop.transient, hidden, share)
