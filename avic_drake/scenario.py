@@ -25,6 +25,7 @@ from avic_drake.cell.config import TrimmingCell
 from avic_drake.control.baseline_loops import (
     seraji_memory_line,
     seraji_prior_note,
+    seraji_prior_peak_line,
     seraji_servo_note,
 )
 from avic_drake.control.config import (
@@ -46,6 +47,7 @@ from avic_drake.control.seraji import SerajiIndirectAdaptive
 from avic_drake.errors import ConfigError
 from avic_drake.plants.reduced import ReducedEnvironment
 from avic_drake.systems.sensor import SensorParams
+from avic_drake.systems.watchdog import force_envelope
 from avic_drake.validation import Rule, check_fields, check_seed
 from avic_drake.yaml_strict import (
     check_input_file,
@@ -184,8 +186,23 @@ class Scenario:
     def refusals(self) -> list[str]:
         """What the sampled check refuses beyond the margins, one line each: Seraji's RLS
         memory against the loop dead time on a lightly damped impedance
-        (``baseline_loops.seraji_memory_line``). ``validate`` raises the first."""
-        return [line for refused, line in self._per_seraji(seraji_memory_line) if refused]
+        (``baseline_loops.seraji_memory_line``), and a first press from its prior that
+        leaves the run's force envelope before the sensor reports it
+        (``baseline_loops.seraji_prior_peak_line``). ``validate`` raises the first."""
+        lines = [line for refused, line in self._per_seraji(seraji_memory_line) if refused]
+        return lines + self._seraji_prior_peak_lines()
+
+    def _seraji_prior_peak_lines(self) -> list[str]:
+        """``baseline_loops.seraji_prior_peak_line`` on the stiffest k_e checked and the
+        largest f_d of the run, against the run's force envelope (reduced plant: the cell's
+        supervisor approaches the panel at its own speed)."""
+        if self.environment.has_geometry:
+            return []
+        force = max(self.environment.desired_force.values, default=0.0)
+        rule = functools.partial(
+            seraji_prior_peak_line, desired_force=force, envelope=force_envelope(force)
+        )
+        return self._per_seraji(rule)
 
     @_quiet_arithmetic
     def notes(self) -> list[str]:

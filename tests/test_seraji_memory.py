@@ -12,6 +12,7 @@ import sys
 import pytest
 
 from avic_drake.control.seraji import SerajiImpedanceParams, SerajiIndirectAdaptive
+from avic_drake.errors import DivergenceError
 from avic_drake.plants.reduced import ReducedEnvironment
 from avic_drake.scenario import Scenario, ScenarioError
 from avic_drake.schedule import Schedule
@@ -159,3 +160,42 @@ def test_a_prior_that_holds_the_force_below_the_contact_threshold_gets_a_note() 
         impedance=SerajiImpedanceParams(mass=1.0, damping=400.0, stiffness=21147.4)
     )
     assert seraji_prior_force(tuned, stiffness=50.0, desired_force=5.0) > tuned.contact_threshold
+
+
+# ----------------------------------------------------------------------------- prior peak
+
+
+def _prior_peak(initial_stiffness: float) -> Scenario:
+    """The audit's point seraji_3_030: 5 ms period, 1 ms delay + 1 ms lag, k_e = 79780 N/m,
+    k_d = 498500 N/m and a prior of 206.5 N/m (f_d / k̂_0 = 14 mm into the surface)."""
+    seraji = SerajiIndirectAdaptive(
+        impedance=SerajiImpedanceParams(mass=0.4711, damping=21.07, stiffness=498500.0),
+        forgetting=0.999,
+        initial_stiffness=initial_stiffness,
+    )
+    environment = ReducedEnvironment(
+        control_period=0.005,
+        desired_force=Schedule.constant(2.896),
+        stiffness=Schedule.constant(79780.0),
+    )
+    return Scenario(
+        duration=1.0,
+        environment=environment,
+        sensor=SensorParams(delay=0.001, lag_time_constant=0.001, noise_std=0.05),
+        controllers=[seraji],
+    )
+
+
+def test_a_first_press_that_leaves_the_envelope_unseen_is_refused() -> None:
+    """The check passed it and the run diverged at t = 0.005 s (717 N against the 289.6 N
+    envelope). The prior's press peaks near 1870 N and ends within the dead time
+    (omega_n T_d = 10.5), so the estimator cannot cut it short."""
+    scenario = _prior_peak(206.5)
+    scenario.validate(check_stability=False)
+    (line,) = scenario.refusals()
+    assert line.startswith("Seraji1997: first press from the prior k_e = 206.5 N/m peaks at ")
+    assert "above the run's force envelope 289.6 N" in line
+    with pytest.raises(DivergenceError):
+        simulate_controller(scenario, scenario.controllers[0])
+    # A prior at the true stiffness presses to f_d: no refusal.
+    assert _prior_peak(79780.0).refusals() == []

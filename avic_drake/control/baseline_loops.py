@@ -217,6 +217,44 @@ def seraji_prior_force(
     return stiffness * desired_force * (1.0 + k_d / k_0) / (k_d + stiffness)
 
 
+def seraji_prior_peak_line(
+    config: SerajiIndirectAdaptive,
+    period: float,
+    *,
+    delay: float = 0.0,
+    lag_time_constant: float = 0.0,
+    stiffness: float,
+    desired_force: float,
+    envelope: float,
+) -> str | None:
+    """One line (a refusal) when Seraji's first press from its prior leaves the run's force
+    ``envelope`` before the sensor can report it: its servo outruns the loop dead time
+    (ω_n T_d >= SERAJI_SERVO_LIMIT, :func:`seraji_servo_note`) and the press's peak,
+    :func:`seraji_prior_force` times 1 plus the step overshoot of m_d s² + b_d s +
+    (k_d + k_e), is above the envelope, on the stiffest k_e and largest f_d (where it is
+    largest). The estimator cannot cut such a press short; the run would end as
+    "diverged" within milliseconds. None otherwise."""
+    imp = config.impedance
+    natural = math.sqrt((imp.stiffness + stiffness) / imp.mass)
+    dead_time = loop_dead_time(period, delay, lag_time_constant)
+    if natural * dead_time < SERAJI_SERVO_LIMIT or not desired_force > 0:
+        return None
+    force = seraji_prior_force(config, stiffness=stiffness, desired_force=desired_force)
+    zeta = imp.damping / (2.0 * math.sqrt((imp.stiffness + stiffness) * imp.mass))
+    overshoot = math.exp(-math.pi * zeta / math.sqrt(1.0 - zeta**2)) if zeta < 1.0 else 0.0
+    peak = force * (1.0 + overshoot)
+    if not peak > envelope:
+        return None
+    return (
+        f"{config.name}: first press from the prior k_e = {config.initial_stiffness:g} N/m "
+        f"peaks at about {peak:.4g} N on k_e = {stiffness:.6g} N/m for f_d = "
+        f"{desired_force:g} N, above the run's force envelope {envelope:g} N, and ends before "
+        f"the sensor reports it (omega_n T_d = {natural * dead_time:.3g} >= "
+        f"{SERAJI_SERVO_LIMIT:g}): the run would diverge; raise initial_stiffness or "
+        "impedance.damping, or lower impedance.stiffness"
+    )
+
+
 def seraji_prior_note(
     config: SerajiIndirectAdaptive,
     *,
