@@ -7,18 +7,24 @@ passes it (|z| = 0.9986); the run limit-cycles 0 <-> 2.2 N with contact loss. Fo
 """
 
 import dataclasses
+import functools
+import itertools
+import pathlib
 import sys
 
 import pytest
 
+from avic_drake.comparison import load_gains, load_matrix
 from avic_drake.control.seraji import SerajiImpedanceParams, SerajiIndirectAdaptive
 from avic_drake.errors import DivergenceError
 from avic_drake.plants.reduced import ReducedEnvironment
-from avic_drake.scenario import Scenario, ScenarioError
+from avic_drake.scenario import Scenario, ScenarioError, apply_overrides
 from avic_drake.schedule import Schedule
 from avic_drake.simulation import simulate_controller
 from avic_drake.summary import summarize_run
+from avic_drake.sweep import replace_path
 from avic_drake.systems.sensor import SensorParams
+from avic_drake.tasks import expand_wildcards
 
 AUDIT_LINE = (
     "Seraji1997: estimator mode at k_e = 1418.12 N/m, T = 0.0007 s: RLS memory 1 / (1 - "
@@ -199,3 +205,27 @@ def test_a_first_press_that_leaves_the_envelope_unseen_is_refused() -> None:
         simulate_controller(scenario, scenario.controllers[0])
     # A prior at the true stiffness presses to f_d: no refusal.
     assert _prior_peak(79780.0).refusals() == []
+
+
+def test_no_matrix_scenario_or_tuning_candidate_meets_the_prior_peak_rule() -> None:
+    """The comparison is untouched: 36 scenarios x (15 tuning candidates + the tuned gains)."""
+    matrix, base = load_matrix("default", tune=False)
+    (grid,) = [g for g in matrix.tuning if g.controller == "Seraji1997"]
+    (seraji,) = [c for c in base.controllers if c.name == "Seraji1997"]
+    paths = [p.path for p in grid.parameters]
+    grids = itertools.product(*(p.grid_values() for p in grid.parameters))
+    configs = [
+        functools.reduce(lambda c, pv: replace_path(c, *pv), zip(paths, v, strict=True), seraji)
+        for v in grids
+    ]
+    tuned = load_gains(pathlib.Path(__file__).parent.parent / "docs/comparison_tuned_gains.yaml")
+    configs.append(
+        functools.reduce(lambda c, pv: replace_path(c, *pv), tuned["Seraji1997"].items(), seraji)
+    )
+    assert len(configs) == 16
+    for entry in matrix.scenarios:
+        for config in configs:
+            scenario = dataclasses.replace(base, controllers=[config])
+            sets = [a for s in entry.set for a in expand_wildcards(s, scenario)]
+            scenario = apply_overrides(scenario, sets=sets)
+            assert scenario._seraji_prior_peak_lines() == [], (entry.name, config)
