@@ -136,6 +136,13 @@ def seraji_controller(config: SerajiIndirectAdaptive, period: float) -> Discrete
     return DiscreteController(phi, -gamma, np.array([1.0, 0.0]))
 
 
+def _servo(config, period: float, delay: float, lag_time_constant: float, stiffness: float):
+    """(ω_n = sqrt((k_d + k_e) / m_d) [rad/s], loop dead time T_d [s]) of Seraji's servo."""
+    imp = config.impedance
+    natural = math.sqrt((imp.stiffness + stiffness) / imp.mass)
+    return natural, loop_dead_time(period, delay, lag_time_constant)
+
+
 def seraji_servo_note(
     config: SerajiIndirectAdaptive,
     period: float,
@@ -146,9 +153,7 @@ def seraji_servo_note(
 ) -> str | None:
     """A note when Seraji's servo outruns the loop dead time on the stiffest k_e checked
     (ω_n T_d >= SERAJI_SERVO_LIMIT, module docstring); None otherwise."""
-    imp = config.impedance
-    natural = float(np.sqrt((imp.stiffness + stiffness) / imp.mass))
-    dead_time = loop_dead_time(period, delay, lag_time_constant)
+    natural, dead_time = _servo(config, period, delay, lag_time_constant, stiffness)
     if natural * dead_time < SERAJI_SERVO_LIMIT:
         return None
     return (
@@ -217,6 +222,16 @@ def seraji_prior_force(
     return stiffness * desired_force * (1.0 + k_d / k_0) / (k_d + stiffness)
 
 
+def _prior_peak(config: SerajiIndirectAdaptive, *, stiffness: float, desired_force: float):
+    """:func:`seraji_prior_force` times 1 plus the step overshoot exp(-π ζ / sqrt(1 - ζ²))
+    of m_d s² + b_d s + (k_d + k_e): the first press's peak [N]."""
+    imp = config.impedance
+    zeta = imp.damping / (2.0 * math.sqrt((imp.stiffness + stiffness) * imp.mass))
+    overshoot = math.exp(-math.pi * zeta / math.sqrt(1.0 - zeta**2)) if zeta < 1.0 else 0.0
+    force = seraji_prior_force(config, stiffness=stiffness, desired_force=desired_force)
+    return force * (1.0 + overshoot)
+
+
 def seraji_prior_peak_line(
     config: SerajiIndirectAdaptive,
     period: float,
@@ -234,15 +249,10 @@ def seraji_prior_peak_line(
     (k_d + k_e), is above the envelope, on the stiffest k_e and largest f_d (where it is
     largest). The estimator cannot cut such a press short; the run would end as
     "diverged" within milliseconds. None otherwise."""
-    imp = config.impedance
-    natural = math.sqrt((imp.stiffness + stiffness) / imp.mass)
-    dead_time = loop_dead_time(period, delay, lag_time_constant)
+    natural, dead_time = _servo(config, period, delay, lag_time_constant, stiffness)
     if natural * dead_time < SERAJI_SERVO_LIMIT or not desired_force > 0:
         return None
-    force = seraji_prior_force(config, stiffness=stiffness, desired_force=desired_force)
-    zeta = imp.damping / (2.0 * math.sqrt((imp.stiffness + stiffness) * imp.mass))
-    overshoot = math.exp(-math.pi * zeta / math.sqrt(1.0 - zeta**2)) if zeta < 1.0 else 0.0
-    peak = force * (1.0 + overshoot)
+    peak = _prior_peak(config, stiffness=stiffness, desired_force=desired_force)
     if not peak > envelope:
         return None
     return (
@@ -269,10 +279,8 @@ def seraji_prior_note(
     starts, and the force stays there (an audit: 0.026 N for f_d = 4.35 N on 51.6 N/m with
     k̂_0 = 10260 N/m, for the whole 4 s); None otherwise."""
     force = seraji_prior_force(config, stiffness=stiffness, desired_force=desired_force)
-    imp = config.impedance
-    zeta = imp.damping / (2.0 * math.sqrt((imp.stiffness + stiffness) * imp.mass))
-    overshoot = math.exp(-math.pi * zeta / math.sqrt(1.0 - zeta**2)) if zeta < 1.0 else 0.0
-    if force * (1.0 + overshoot) + 3.0 * noise_std > config.contact_threshold:
+    peak = _prior_peak(config, stiffness=stiffness, desired_force=desired_force)
+    if peak + 3.0 * noise_std > config.contact_threshold:
         return None
     return (
         f"{config.name}: on k_e = {stiffness:.4g} N/m its prior k_e = "
