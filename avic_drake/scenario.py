@@ -23,6 +23,7 @@ from pydrake.common.yaml import yaml_load_typed
 from avic_drake.bounds import RunCost, check_delay_samples, check_run_cost, estimate_run_cost
 from avic_drake.cell.config import TrimmingCell
 from avic_drake.control.baseline_loops import (
+    seraji_latency_note,
     seraji_memory_line,
     seraji_prior_note,
     seraji_prior_peak_line,
@@ -211,12 +212,26 @@ class Scenario:
         ripple in (``TrimmingCell.filter_notes``), a cell visit that starts after the run
         ends (``TrimmingCell.visit_notes``), and what the sampled check passes but
         does not cover (Seraji's first press: ``baseline_loops.seraji_servo_note``; its
-        estimator memory: ``baseline_loops.seraji_memory_line``; the noise a fixed-gain
+        estimator memory: ``baseline_loops.seraji_memory_line``; its RLS's pairing against
+        the sensor's delay: ``baseline_loops.seraji_latency_note``; the noise a fixed-gain
         loop passes to the true force: ``noise_gain.noise_notes``)."""
         notes = self.environment.filter_notes(self.controllers)
         if self.environment.has_geometry:
             notes += self.environment.visit_notes(self.duration)
         notes += self._per_seraji(seraji_servo_note)
+        notes += [
+            note
+            for c in self.controllers
+            if isinstance(c, SerajiIndirectAdaptive)
+            and (
+                note := seraji_latency_note(
+                    c,
+                    self.environment.control_period,
+                    delay=self.sensor.delay,
+                    lag_time_constant=self.sensor.lag_time_constant,
+                )
+            )
+        ]
         notes += [line for refused, line in self._per_seraji(seraji_memory_line) if not refused]
         notes += self._seraji_prior_notes()
         notes += self._estimator_range_notes()

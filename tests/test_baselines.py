@@ -414,7 +414,7 @@ def test_seraji_servo_that_outruns_the_dead_time_passes_the_check_with_a_note() 
     sensor = SensorParams(delay=1e-3, lag_time_constant=2e-3)
     scenario = Scenario(duration=0.3, environment=environment, sensor=sensor, controllers=[seraji])
     scenario.validate()  # the check passes
-    (note,) = scenario.notes()
+    (note,) = [n for n in scenario.notes() if "omega_n T_d" in n]  # (and the latency note)
     assert note.startswith("Seraji1997: omega_n T_d = 12.4 >= 1")
     run = simulate_controller(scenario, seraji)
     assert run.columns["contact_force"].max() > 100.0

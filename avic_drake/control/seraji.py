@@ -25,10 +25,11 @@ form is m_d ë_x + b_d ė_x + u = -e_f with u = k_d (x_c - x_r) (the spring forc
 """
 
 import dataclasses
+import math
 
 import numpy as np
 
-from avic_drake.bounds import MAX_FORCE
+from avic_drake.bounds import MAX_DELAY_SAMPLES, MAX_FORCE
 from avic_drake.control.errors import ControllerConfigError
 from avic_drake.control.impedance import ImpedanceParams
 from avic_drake.control.sampled_impedance import zoh_impedance
@@ -71,6 +72,12 @@ class SerajiIndirectAdaptive:
     contact_threshold: float = 0.2
     # Lower bound on k̂_e [N/m] (keeps f_d / k̂_e finite); >= 1e-3.
     minimum_stiffness: float = 10.0
+    # Samples by which the RLS pairs each measured force with an earlier commanded position
+    # [samples], in [0, MAX_DELAY_SAMPLES]: about round(delay / T) + round(lag / T) of the
+    # sensor, whose force lags the command by that much. 0 (the default, the paper's form):
+    # the same sample, right for an ideal sensor. An addition; ``check`` notes a sensor it
+    # leaves unaligned.
+    latency: int = 0
 
     def validate(self, period: float | None = None) -> None:
         """Raise ControllerConfigError naming the first bad field."""
@@ -99,6 +106,18 @@ class SerajiIndirectAdaptive:
             },
             error=ControllerConfigError,
         )
+        value = self.latency
+        if not (
+            isinstance(value, int | float)
+            and not isinstance(value, bool)
+            and math.isfinite(value)
+            and int(value) == value
+            and 0 <= value <= MAX_DELAY_SAMPLES
+        ):
+            raise ControllerConfigError(
+                f"{self.name}.latency must be an integer in [0, {MAX_DELAY_SAMPLES}] [samples], "
+                f"got {value!r}"
+            )
 
 
 #: Layout of the estimator state vector.

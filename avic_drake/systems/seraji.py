@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
 
 from avic_drake.control.seraji import (
@@ -32,8 +33,9 @@ class EnvironmentEstimator(LeafSystem):
         - stiffness_estimate
         - surface_estimate
 
-    State: ``control.seraji.ESTIMATOR_STATE`` (k̂_e, ĉ, covariance, anchor). The outputs
-    use the estimates from the samples up to t_{k-1}; the update at t_k adds (x_c,k, f_k).
+    State: ``control.seraji.ESTIMATOR_STATE`` (k̂_e, ĉ, covariance, anchor), and with
+    ``latency`` n > 0 the last n commanded positions. The outputs use the estimates from the
+    samples up to t_{k-1}; the update at t_k adds (x_c,k-n, f_k).
     """
 
     def __init__(self, config: SerajiIndirectAdaptive, *, period: float = 1e-3):
@@ -44,6 +46,11 @@ class EnvironmentEstimator(LeafSystem):
         self._desired = self.DeclareVectorInputPort("desired_force", 1)
         self._reference = self.DeclareVectorInputPort("reference_position", 1)
         self._state = self.DeclareDiscreteState(initial_estimator_state(config))
+        # The last ``latency`` commanded positions, oldest first (config.latency).
+        self._latency = int(config.latency)
+        if self._latency:
+            # NaN until filled: a pair is then made with the current position.
+            self._history = self.DeclareDiscreteState(np.full(self._latency, np.nan))
         self.DeclarePeriodicDiscreteUpdateEvent(
             period_sec=period, offset_sec=0.0, update=self._UpdateEstimates
         )
@@ -80,13 +87,16 @@ class EnvironmentEstimator(LeafSystem):
         )
 
     def _UpdateEstimates(self, context: Context, discrete_state: DiscreteValues) -> None:
+        position = self._position.Eval(context)[0]
+        paired = position
+        if self._latency:
+            history = context.get_discrete_state(self._history).value()
+            paired = position if math.isnan(history[0]) else history[0]
+            discrete_state.set_value(self._history, [*history[1:], position])
         discrete_state.set_value(
             self._state,
             rls_update(
-                self._config,
-                self._estimates(context),
-                self._position.Eval(context)[0],
-                self._force.Eval(context)[0],
+                self._config, self._estimates(context), paired, self._force.Eval(context)[0]
             ),
         )
 
