@@ -96,13 +96,13 @@ def test_check_cli_refuses_the_audit_case_with_exit_2(tmp_path, capsys, monkeypa
 def test_long_memory_variant_passes_without_a_note() -> None:
     scenario = _audit(forgetting=0.995)  # 200 samples, 25 dead times
     scenario.validate()
-    # The memory rule is quiet; the RLS pairing note (latency 0 behind 7 samples) is not
+    # The memory rule is quiet; the RLS pairing note (rls_latency 0 behind 7 samples) is not
     # this rule's (tests below).
     assert scenario.refusals() == [] and _memory_notes(scenario) == []
 
 
 def _memory_notes(scenario: Scenario) -> list[str]:
-    return [n for n in scenario.notes() if "set latency:" not in n]
+    return [n for n in scenario.notes() if "set rls_latency:" not in n]
 
 
 def test_between_the_damping_floors_it_is_a_note() -> None:
@@ -240,13 +240,13 @@ def test_no_matrix_scenario_or_tuning_candidate_meets_the_prior_peak_rule() -> N
 # ----------------------------------------------------------------------------- RLS latency
 
 
-def _behind_a_delay(latency: int) -> Scenario:
+def _behind_a_delay(rls_latency: int) -> Scenario:
     """The audit's point seraji_3_010: 0.5 ms period behind a 5 ms delay (10 samples)."""
     seraji = SerajiIndirectAdaptive(
         impedance=SerajiImpedanceParams(mass=0.3312, damping=30.7, stiffness=127300.0),
         forgetting=0.999,
         initial_stiffness=2985.0,
-        latency=latency,
+        rls_latency=rls_latency,
     )
     environment = ReducedEnvironment(
         control_period=0.0005,
@@ -262,13 +262,13 @@ def _behind_a_delay(latency: int) -> Scenario:
 
 
 def test_an_rls_aligned_with_the_sensor_settles_where_the_unaligned_one_diverged() -> None:
-    """Unaligned (latency 0), the RLS fits each force against a position 10 samples too new
+    """Unaligned (rls_latency 0), the RLS fits each force against a position 10 samples too new
     and the run diverges at 8 ms (4400 N); aligned it settles, and only the unaligned one
     gets the note."""
     unaligned, aligned = _behind_a_delay(0), _behind_a_delay(10)
-    (note,) = [n for n in unaligned.notes() if "latency" in n]
-    assert "about 10 sample(s) behind the command" in note and "set latency: 10" in note
-    assert not [n for n in aligned.notes() if "latency" in n]
+    (note,) = [n for n in unaligned.notes() if "rls_latency" in n]
+    assert "about 10 sample(s) behind the command" in note and "set rls_latency: 10" in note
+    assert not [n for n in aligned.notes() if "rls_latency" in n]
     with pytest.raises(DivergenceError):
         simulate_controller(unaligned, unaligned.controllers[0])
     run = simulate_controller(aligned, aligned.controllers[0])
@@ -278,8 +278,8 @@ def test_an_rls_aligned_with_the_sensor_settles_where_the_unaligned_one_diverged
 
 @pytest.mark.parametrize("value", [-1, 1.5, 101, True, float("nan")])
 def test_rls_latency_is_a_bounded_whole_number_of_samples(value) -> None:
-    with pytest.raises(ScenarioError, match=r"Seraji1997\.latency must be an integer"):
+    with pytest.raises(ScenarioError, match=r"Seraji1997\.rls_latency must be an integer"):
         _behind_a_delay(0).__class__(
             environment=ReducedEnvironment(),
-            controllers=[SerajiIndirectAdaptive(latency=value)],
+            controllers=[SerajiIndirectAdaptive(rls_latency=value)],
         ).validate(check_stability=False)

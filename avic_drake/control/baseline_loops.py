@@ -226,17 +226,18 @@ def seraji_latency_note(
     config: SerajiIndirectAdaptive, period: float, *, delay: float, lag_time_constant: float
 ) -> str | None:
     """A note when the sensor puts its force n >= 1 samples behind the command (round(delay /
-    T) + round(lag / T)) and Seraji's RLS pairs them with a different ``latency``: it fits
-    f_k against x_{k-latency}, so while the pad moves the estimates are biased (a 5 ms delay
-    at 0.5 ms diverged at 8 ms unaligned, settled in 0.105 s with latency 10); None
-    otherwise."""
+    T) + round(lag / T)) and Seraji's RLS pairs them with a different ``rls_latency``: it
+    fits f_k against x_{k-rls_latency}, so while the pad moves the estimates are biased (a
+    5 ms delay at 0.5 ms diverged at 8 ms unaligned, settled in 0.105 s with rls_latency
+    10); None otherwise."""
     behind = int(round(delay / period)) + int(round(lag_time_constant / period))
-    if behind < 1 or int(config.latency) == behind:
+    if behind < 1 or int(config.rls_latency) == behind:
         return None
     return (
         f"{config.name}: the sensor puts its force about {behind} sample(s) behind the "
         f"command (delay and lag), but its RLS pairs each force with the position "
-        f"{int(config.latency)} sample(s) earlier (latency): set latency: {behind} to align "
+        f"{int(config.rls_latency)} sample(s) earlier (rls_latency): set rls_latency: {behind} "
+        "to align "
         "them, or the estimates are biased while the pad moves"
     )
 

@@ -76,8 +76,9 @@ class SerajiIndirectAdaptive:
     # [samples], in [0, MAX_DELAY_SAMPLES]: about round(delay / T) + round(lag / T) of the
     # sensor, whose force lags the command by that much. 0 (the default, the paper's form):
     # the same sample, right for an ideal sensor. An addition; ``check`` notes a sensor it
-    # leaves unaligned.
-    latency: int = 0
+    # leaves unaligned. Unlike AVIC's ``estimator.latency`` it is the whole count: nothing
+    # is added for the sensor.
+    rls_latency: int = 0
 
     def validate(self, period: float | None = None) -> None:
         """Raise ControllerConfigError naming the first bad field."""
@@ -106,7 +107,7 @@ class SerajiIndirectAdaptive:
             },
             error=ControllerConfigError,
         )
-        value = self.latency
+        value = self.rls_latency
         if not (
             isinstance(value, int | float)
             and not isinstance(value, bool)
@@ -115,8 +116,8 @@ class SerajiIndirectAdaptive:
             and 0 <= value <= MAX_DELAY_SAMPLES
         ):
             raise ControllerConfigError(
-                f"{self.name}.latency must be an integer in [0, {MAX_DELAY_SAMPLES}] [samples], "
-                f"got {value!r}"
+                f"{self.name}.rls_latency must be an integer in [0, {MAX_DELAY_SAMPLES}] "
+                f"[samples], got {value!r}"
             )
 
 

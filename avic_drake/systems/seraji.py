@@ -34,7 +34,7 @@ class EnvironmentEstimator(LeafSystem):
         - surface_estimate
 
     State: ``control.seraji.ESTIMATOR_STATE`` (k̂_e, ĉ, covariance, anchor), and with
-    ``latency`` n > 0 the last n commanded positions. The outputs use the estimates from the
+    ``rls_latency`` n > 0 the last n commanded positions. The outputs use the estimates from the
     samples up to t_{k-1}; the update at t_k adds (x_c,k-n, f_k).
     """
 
@@ -46,8 +46,8 @@ class EnvironmentEstimator(LeafSystem):
         self._desired = self.DeclareVectorInputPort("desired_force", 1)
         self._reference = self.DeclareVectorInputPort("reference_position", 1)
         self._state = self.DeclareDiscreteState(initial_estimator_state(config))
-        # The last ``latency`` commanded positions, oldest first (config.latency).
-        self._latency = int(config.latency)
+        # The last ``rls_latency`` commanded positions, oldest first.
+        self._latency = int(config.rls_latency)
         if self._latency:
             # NaN until filled: a pair is then made with the current position.
             self._history = self.DeclareDiscreteState(np.full(self._latency, np.nan))
