@@ -25,7 +25,6 @@ form is m_d ë_x + b_d ė_x + u = -e_f with u = k_d (x_c - x_r) (the spring forc
 """
 
 import dataclasses
-import math
 
 import numpy as np
 
@@ -33,7 +32,13 @@ from avic_drake.bounds import MAX_DELAY_SAMPLES, MAX_FORCE
 from avic_drake.control.errors import ControllerConfigError
 from avic_drake.control.impedance import ImpedanceParams
 from avic_drake.control.sampled_impedance import zoh_impedance
-from avic_drake.validation import Rule, check_fields, check_file_name, check_positive
+from avic_drake.validation import (
+    Rule,
+    check_fields,
+    check_file_name,
+    check_int,
+    check_positive,
+)
 
 
 @dataclasses.dataclass(kw_only=True)
@@ -107,18 +112,14 @@ class SerajiIndirectAdaptive:
             },
             error=ControllerConfigError,
         )
-        value = self.rls_latency
-        if not (
-            isinstance(value, int | float)
-            and not isinstance(value, bool)
-            and math.isfinite(value)
-            and int(value) == value
-            and 0 <= value <= MAX_DELAY_SAMPLES
-        ):
-            raise ControllerConfigError(
-                f"{self.name}.rls_latency must be an integer in [0, {MAX_DELAY_SAMPLES}] "
-                f"[samples], got {value!r}"
-            )
+        check_int(
+            self.rls_latency,
+            f"{self.name}.rls_latency",
+            0,
+            MAX_DELAY_SAMPLES,
+            why="samples, bounded like the sensor's delay line",
+            error=ControllerConfigError,
+        )
 
 
 #: Layout of the estimator state vector.
