@@ -295,3 +295,52 @@ def test_an_expired_level_fit_starts_again_until_the_press_is_identified(monkeyp
     assert (mode[1] == 2).any()
     monkeypatch.setattr(stiffness_estimator, "LEVEL_RETRY", False)
     assert run()["contact_force"][1, -1] < 0.3
+
+
+JUMP_LAG_CASES = [(2e-3, 1e-3), (1e-3, 0.4e-3), (1e-3, 1.4e-3)]
+
+
+def _jump_behind_a_short_lag(period: float, lag: float, damping: float) -> np.ndarray:
+    """IC and AVIC: k_e 96.57 -> 50 N/m and f_d 10.86 -> 2.172 N at 2 s behind a lag τ of
+    under 1.5 samples (an audit draw: m_d 1.5, b_d 985, T 2 ms, τ 1 ms); the true force."""
+    environment = ReducedEnvironment(
+        stiffness=Schedule(times=[0.0, 2.0], values=[96.57, 50.0]),
+        desired_force=Schedule(times=[0.0, 2.0], values=[10.86, 2.172]),
+        control_period=period,
+    )
+    impedance = ImpedanceParams(mass=1.5, damping=damping)
+    runs = [
+        BatchRun(controller=c, environment=environment, sensor=SensorParams(lag_time_constant=lag))
+        for c in (
+            ConstantImpedance(name="IC", impedance=impedance),
+            AdaptiveVariableImpedance(name="AVIC", impedance=impedance),
+        )
+    ]
+    return simulate_batch(runs, duration=4.0, columns=("contact_force",)).columns
+
+
+@pytest.mark.parametrize("damping", [100.0, 985.0])
+@pytest.mark.parametrize(("period", "lag"), JUMP_LAG_CASES)
+def test_a_jump_behind_a_lag_shorter_than_a_sample_is_waited_out(period, lag, damping) -> None:
+    """Iteration 11 (``JUMP_LAG_SETTLE``): behind a lag τ < T / 2 the latency rounds to
+    n = 0, so the jump's wait of 3 n samples was none, yet 1 - α = exp(-T / τ) of the step
+    (14 % at T = 2 τ) arrives in the next sample. Over the tiny Δx of that sample it read as
+    k̂_e = k_max, which the slow IC-like motion it then commanded never excited again: the
+    audit draw held 5.3 N for f_d = 2.17 N at 4 s (IC 1.07 N off). Waiting 5 τ / T samples too,
+    AVIC ends the segment on f_d: its true-force error over the last 0.4 s is within 0.2 %
+    of max f_d of IC's and below 0.1 % of f_d."""
+    force = _jump_behind_a_short_lag(period, lag, damping)["contact_force"]
+    window = force[:, -int(round(0.4 / period)) :]
+    ic, avic = np.abs(window - 2.172).mean(axis=1)
+    assert avic <= ic + 0.002 * 10.86
+    assert avic < 1e-3 * 2.172
+
+
+def test_without_the_lag_wait_the_jump_is_read_as_k_max(monkeypatch) -> None:
+    """The same draw with ``JUMP_LAG_SETTLE`` = 0 (iteration 10's wait of 3 n samples alone):
+    more than 1 N off f_d at the end, and worse than IC (measured 3.1 N against 1.07 N)."""
+    monkeypatch.setattr(stiffness_estimator, "JUMP_LAG_SETTLE", 0.0)
+    force = _jump_behind_a_short_lag(2e-3, 1e-3, 985.0)["contact_force"]
+    ic, avic = np.abs(force[:, -200:] - 2.172).mean(axis=1)
+    assert avic > 1.0
+    assert avic > ic

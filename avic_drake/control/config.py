@@ -127,11 +127,16 @@ class AdaptiveVariableImpedance:
         self, period: float, delay: float = 0.0, lag_time_constant: float = 0.0
     ) -> StiffnessEstimatorParams:
         """``estimator`` with the sensor's delay and lag, the force filter's group delay and
-        ``robust.position_lag`` added to its latency [samples]."""
+        ``robust.position_lag`` added to its latency [samples], and the lags (τ_lag +
+        ``robust.position_lag``) / T to its ``lag_samples``."""
         lag = lag_time_constant + self.robust.position_lag
         extra = int(round(delay / period)) + int(round(lag / period))
         extra += int(round(group_delay(self.force_filter_window, period) / period))
-        return dataclasses.replace(self.estimator, latency=int(self.estimator.latency) + extra)
+        return dataclasses.replace(
+            self.estimator,
+            latency=int(self.estimator.latency) + extra,
+            lag_samples=float(self.estimator.lag_samples) + lag / period,
+        )
 
     def validate(self) -> None:
         """Raise ControllerConfigError naming the first bad field or Routh condition."""

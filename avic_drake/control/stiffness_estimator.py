@@ -48,7 +48,9 @@ un-excited bound below cut k̂_e from 1e4 to 157 N/m on a 5e4 N/m surface in one
   k̂_e is identified, a retraction whose force fell more than ``RETRACTION_RATIO_LIMIT``
   times less than k̂_e Δx (an unknown surface coming back at the pad's speed; iteration
   10). After a jump of an identified k̂_e the increments wait ``LEVEL_JUMP_WAIT`` · n
-  samples (``jump_settle``): behind a lag the step is still arriving.
+  samples, and at least ``JUMP_LAG_SETTLE`` lag time constants τ / T (``jump_settle``,
+  :func:`jump_wait`; iteration 11): behind a lag the step is still arriving, also where a
+  lag shorter than half a sample rounds n to 0.
 - **Conservative start and a bounded decrease.** k̂_e(0) is the top of the declared
   ``stiffness_range`` (the stiffest environment the loop must hold: slow but stable); an
   update may lower it by at most the factor exp(-``max_decrease`` · samples since the
@@ -181,6 +183,10 @@ class StiffnessEstimatorParams:
     # Samples from command to measured force n [samples], >= 0. In a controller config this
     # is the latency *beyond* the sensor's: the builder adds round(delay / T) + round(τ / T).
     latency: int = 0
+    # The force's first-order lag τ / T [samples], >= 0: how long a step of the surface
+    # keeps arriving after a jump (``JUMP_LAG_SETTLE``). In a controller config it is the
+    # lag *beyond* the sensor's: the builder adds (τ_lag + robust.position_lag) / T.
+    lag_samples: float = 0.0
     # Prior information P⁻¹(0) [m²], > 0: the weight of the current k̂_e at a (re)start.
     prior_information: float = 1e-12
     # Contact gate: update only while the measured force exceeds this [N]; >= 0 (0.05 until
@@ -263,6 +269,11 @@ class StiffnessEstimatorParams:
                 f"{prefix}.relative_excitation must be in [0, 1] (a fraction of |y|), "
                 f"got {self.relative_excitation}"
             )
+        if not (math.isfinite(self.lag_samples) and 0 <= self.lag_samples <= MAX_DELAY_SAMPLES):
+            raise ControllerConfigError(
+                f"{prefix}.lag_samples must be in [0, {MAX_DELAY_SAMPLES}] [samples], "
+                f"got {self.lag_samples}"
+            )
         for name in (
             "contact_force",
             "excitation",
@@ -324,6 +335,9 @@ LEVEL_JUMP_WAIT = 3.0
 LEVEL_RETRY = True
 #: After a jump the increments wait as the level fit does (iteration 10).
 INCREMENT_JUMP_WAIT = True
+#: ... and both wait at least this many lag time constants τ / T (``lag_samples``), so the
+#: step's remainder behind a first-order lag is below exp(-5) = 0.7 % of it (iteration 11).
+JUMP_LAG_SETTLE = 5.0
 #: An identified k̂_e takes no retraction increment that says the surface is more than this
 #: many times softer (iteration 10; 0 turns the rule off).
 RETRACTION_RATIO_LIMIT = 10.0
@@ -525,7 +539,7 @@ def step_columns(params: StiffnessEstimatorParams, columns: list, y: Real, x: Re
     # delayed the first press (lag_5ms 0.23 -> 0.29 N s).
     settle = where(
         jump & (known_before | (jump_settle > 0.5)) & INCREMENT_JUMP_WAIT,
-        LEVEL_JUMP_WAIT * n,
+        jump_wait(params),
         maximum(jump_settle - 1.0, 0.0),
     )
     settling = settle > 0.5
@@ -751,6 +765,15 @@ def step_columns(params: StiffnessEstimatorParams, columns: list, y: Real, x: Re
         *positions,
         *forces,
     ]
+
+
+def jump_wait(params: StiffnessEstimatorParams) -> float:
+    """Samples the estimates wait after a jump of an identified k̂_e: ``LEVEL_JUMP_WAIT`` n
+    latencies, and at least ``JUMP_LAG_SETTLE`` lag time constants (iteration 11: a lag of
+    1 ms at T = 2 ms rounds to n = 0, yet puts 14 % of a step into the next sample)."""
+    return max(
+        LEVEL_JUMP_WAIT * int(params.latency), math.ceil(JUMP_LAG_SETTLE * params.lag_samples)
+    )
 
 
 def _jump_sized(params: StiffnessEstimatorParams, change, base, noise, scale: float = 1.0):
