@@ -354,6 +354,9 @@ class Scenario:
             controller.validate()
             if isinstance(controller, AdaptiveVariableImpedance):
                 FuzzyDampingInference(controller.fuzzy)  # loads and checks the rule file
+                controller.check_resolved_estimator(
+                    period, self.sensor.delay, self.sensor.lag_time_constant
+                )
         self.environment.check_controllers(self.controllers)
         if self.environment.has_geometry:
             self.environment.check_duration(self.duration)

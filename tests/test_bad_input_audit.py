@@ -194,3 +194,36 @@ def test_compare_notes_a_tuned_gain_that_no_training_scenario_holds(capsys, tmp_
         "avic-drake: note: Duan2018: no candidate of its tuning grid is stable on every "
         "training scenario; the least unstable one (sigma=0.005, unstable on 1 of 1) is used"
     ) in err
+
+
+LONG_LAG = """
+duration: 0.2
+environment:
+  desired_force: {times: [0.0], values: [5.0]}
+  stiffness: {times: [0.0], values: [500.0]}
+sensor: {lag_time_constant: 0.15}
+controllers:
+  - !AdaptiveVariableImpedance {name: AVIC%s}
+"""
+
+
+@pytest.mark.parametrize("command", ["check", "run"])
+def test_a_sensor_lag_beyond_the_estimators_history_is_refused_at_load(
+    capsys, tmp_path, command
+) -> None:
+    """A 0.15 s sensor lag at 1 kHz adds 150 samples to the robust AVIC estimator's latency
+    (its position history holds 100). ``check`` said "stable" and ``run`` then failed
+    building the diagram, naming only ``estimator.latency``, a field the scenario did not
+    set. Both now refuse at load, naming the lag."""
+    path = _write(tmp_path, "lag.yaml", LONG_LAG % "")
+    argv = [command, path] + (["--output", tmp_path / "o"] if command == "run" else [])
+    refused(
+        capsys, argv, "AVIC: its estimator's latency is 150 samples", "sensor.lag_time_constant"
+    )
+    assert not (tmp_path / "o").exists()
+
+
+def test_the_paper_law_builds_no_estimator_and_runs_behind_a_long_lag(capsys, tmp_path) -> None:
+    """The paper's AVIC (``schedule: false``) has no estimator: the same lag is not refused."""
+    path = _write(tmp_path, "lag.yaml", LONG_LAG % ", schedule: false")
+    assert cli.main(["run", str(path), "--output", str(tmp_path / "o")]) == 0

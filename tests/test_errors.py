@@ -100,17 +100,16 @@ def test_estimator_latency_is_bounded_like_the_delay_line(latency):
     ).validate()
 
 
-@pytest.mark.parametrize("lag_samples", [-1.0, 101.0, math.inf, math.nan])
-def test_estimator_lag_samples_is_a_bounded_number_of_samples(lag_samples):
+@pytest.mark.parametrize("lag_samples", [-1.0, math.inf, math.nan])
+def test_estimator_lag_samples_is_a_finite_number_of_samples(lag_samples):
     """``estimator.lag_samples`` (the jump wait's lag, iteration 11) sets a wait of 5 τ / T
-    samples: a negative, infinite or NaN value, or one above the delay line's bound, is an
-    error naming the field."""
+    samples: a negative, infinite or NaN value is an error naming the field."""
     from avic_drake.control.config import AdaptiveVariableImpedance
     from avic_drake.control.errors import ControllerConfigError
     from avic_drake.control.stiffness_estimator import StiffnessEstimatorParams
 
     config = AdaptiveVariableImpedance(estimator=StiffnessEstimatorParams(lag_samples=lag_samples))
-    with pytest.raises(ControllerConfigError, match=r"estimator.lag_samples .* \[0, 100\]"):
+    with pytest.raises(ControllerConfigError, match=r"estimator.lag_samples must be a finite"):
         config.validate()
 
 

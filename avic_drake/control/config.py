@@ -7,6 +7,7 @@ In YAML they are written ``!ConstantImpedance {...}`` and
 import dataclasses
 import sys
 
+from avic_drake.bounds import MAX_DELAY_SAMPLES
 from avic_drake.control.duan import DuanAdaptiveImpedance
 from avic_drake.control.errors import ControllerConfigError
 from avic_drake.control.fuzzy import FuzzyConfigError, FuzzyParams
@@ -136,6 +137,27 @@ class AdaptiveVariableImpedance:
             self.estimator,
             latency=int(self.estimator.latency) + extra,
             lag_samples=float(self.estimator.lag_samples) + lag / period,
+        )
+
+    def check_resolved_estimator(
+        self, period: float, delay: float = 0.0, lag_time_constant: float = 0.0
+    ) -> None:
+        """ControllerConfigError when :meth:`resolved_estimator`'s latency leaves the
+        estimator's position history bound (``bounds.MAX_DELAY_SAMPLES``): a sensor lag of
+        many samples adds to it at build time, where it used to fail naming only
+        ``estimator.latency``, a field the scenario had not set, after ``check`` passed."""
+        if not self.schedule:
+            return  # the paper's law builds no estimator
+        resolved = self.resolved_estimator(period, delay, lag_time_constant)
+        if resolved.latency <= MAX_DELAY_SAMPLES:
+            return
+        raise ControllerConfigError(
+            f"{self.name}: its estimator's latency is {resolved.latency} samples at "
+            f"control_period = {period:g} s (estimator.latency {self.estimator.latency} plus "
+            f"round(delay / T) + round((lag + robust.position_lag) / T) of the sensor's delay "
+            f"{delay:g} s and lag {lag_time_constant:g} s, and the force filter's group "
+            f"delay); its position history holds at most {MAX_DELAY_SAMPLES} samples: lower "
+            "sensor.lag_time_constant or sensor.delay, or raise control_period"
         )
 
     def validate(self) -> None:

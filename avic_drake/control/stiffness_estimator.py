@@ -269,9 +269,9 @@ class StiffnessEstimatorParams:
                 f"{prefix}.relative_excitation must be in [0, 1] (a fraction of |y|), "
                 f"got {self.relative_excitation}"
             )
-        if not (math.isfinite(self.lag_samples) and 0 <= self.lag_samples <= MAX_DELAY_SAMPLES):
+        if not (math.isfinite(self.lag_samples) and self.lag_samples >= 0):
             raise ControllerConfigError(
-                f"{prefix}.lag_samples must be in [0, {MAX_DELAY_SAMPLES}] [samples], "
+                f"{prefix}.lag_samples must be a finite number >= 0 [samples], "
                 f"got {self.lag_samples}"
             )
         for name in (
@@ -335,8 +335,9 @@ LEVEL_JUMP_WAIT = 3.0
 LEVEL_RETRY = True
 #: After a jump the increments wait as the level fit does (iteration 10).
 INCREMENT_JUMP_WAIT = True
-#: ... and both wait at least this many lag time constants τ / T (``lag_samples``), so the
-#: step's remainder behind a first-order lag is below exp(-5) = 0.7 % of it (iteration 11).
+#: ... and at least this many lag time constants τ / T (``lag_samples``), so the step's
+#: remainder behind a first-order lag is below exp(-5) = 0.7 % of it (iteration 11; the
+#: level fit's own wait stays LEVEL_JUMP_WAIT · n).
 JUMP_LAG_SETTLE = 5.0
 #: An identified k̂_e takes no retraction increment that says the surface is more than this
 #: many times softer (iteration 10; 0 turns the rule off).
