@@ -342,7 +342,7 @@ def simulate_batch(
                     fuzzy[i] = objects[which[i]](float(error[i]), float(rate[i]))
             dwell = backoff_dwell(min_dwell, previous_mode, exits)
             if any_scheduled:
-                band, dwell = identified_switch(band, dwell, identified, previous_mode)
+                band, dwell = identified_switch(band, dwell, identified, previous_mode, min_dwell)
             step_mode, step_held = dwell_step(band, band_h, dwell, error, previous_mode, held)
             mode = np.where(adaptive, step_mode, constant)
             in_pi = mode == pi_mode

@@ -35,7 +35,7 @@ from avic_drake.control.stiffness_estimator import (
     estimator_step,
     identified,
 )
-from avic_drake.control.switching import Mode, dwell_step, identified_switch
+from avic_drake.control.switching import Mode, backoff_dwell, dwell_step, identified_switch
 from avic_drake.plants.reduced import ReducedEnvironment
 from avic_drake.scenario import Scenario
 from avic_drake.schedule import Schedule
@@ -144,13 +144,34 @@ def test_settled_samples_reset_outside_the_band_only() -> None:
 
 def test_identified_switch_holds_pi_for_every_error_and_skips_the_dwell() -> None:
     fuzzy, pi = float(Mode.FUZZY), float(Mode.PI)
-    band, dwell = identified_switch(0.8, 50, True, fuzzy)
+    band, dwell = identified_switch(0.8, 50, True, fuzzy, 50)
     assert band == np.inf and dwell == 0.0
     # A 10 N error, 3 samples into the fuzzy mode: PI at once.
     assert dwell_step(band, 0.1, dwell, 10.0, fuzzy, 3.0)[0] == pi
     # Not identified: Eq. 21 with the dwell, as before.
-    band, dwell = identified_switch(0.8, 50, False, fuzzy)
+    band, dwell = identified_switch(0.8, 50, False, fuzzy, 50)
     assert dwell_step(band, 0.1, dwell, 0.5, fuzzy, 3.0)[0] == fuzzy
+    # Leaving PI keeps its dwell.
+    assert identified_switch(0.8, 50, True, pi, 50)[1] == 50.0
+
+
+def test_an_identified_entry_still_waits_out_the_chatter_backoff() -> None:
+    """Iteration 12: the identified entry skips the base dwell, not what the chatter backoff
+    added after short PI stints (two exits: 50 * 4**2 = 800 samples, 750 of them still held)."""
+    fuzzy, pi = float(Mode.FUZZY), float(Mode.PI)
+    backed_off = float(backoff_dwell(50.0, fuzzy, 2.0))
+    band, dwell = identified_switch(0.8, backed_off, True, fuzzy, 50.0)
+    assert band == np.inf and dwell == backed_off - 50.0
+    assert dwell_step(band, 0.1, dwell, 10.0, fuzzy, dwell - 1.0)[0] == fuzzy
+    assert dwell_step(band, 0.1, dwell, 10.0, fuzzy, dwell)[0] == pi
+    arrays = identified_switch(
+        np.full(3, 0.8),
+        np.array([50.0, backed_off, backed_off]),
+        np.array([True, True, False]),
+        np.array([fuzzy, fuzzy, fuzzy]),
+        np.full(3, 50.0),
+    )
+    np.testing.assert_array_equal(arrays[1], [0.0, backed_off - 50.0, backed_off])
     with pytest.raises(ControllerConfigError, match="estimator.identified_tolerance"):
         dataclasses.replace(StiffnessEstimatorParams(), identified_tolerance=-1.0).validate()
 

@@ -87,7 +87,10 @@ def dwell_step(
 #: Chatter backoff (iteration 6): a PI stint shorter than this many dwells that ends in
 #: FUZZY counts as a chatter exit; each one multiplies the dwell before the next PI entry by
 #: CHATTER_BACKOFF, up to CHATTER_MAX_EXITS times; a longer PI stint resets the count.
-CHATTER_STINT = 4.0
+#: 20 dwells (1 s at the default 50 samples and 1 kHz; iteration 12, was 4): a surface that
+#: moves under the pad at 0.25-1 Hz ends PI stints of 0.1-1 s, each of which reset a count
+#: of 4 dwells (docs/robust_avic.md, "Iteration 12").
+CHATTER_STINT = 20.0
 CHATTER_BACKOFF = 4.0
 CHATTER_MAX_EXITS = 4.0
 
@@ -114,10 +117,17 @@ def chatter_exits(min_dwell: Real, previous: Real, mode: Real, held: Real, exits
     return xp.where(leave, counted, exits)
 
 
-def identified_switch(threshold: Real, min_dwell: Real, identified: Real, previous: Real):
+def identified_switch(
+    threshold: Real, dwell: Real, identified: Real, previous: Real, min_dwell: Real
+):
     """(ε, dwell) for :func:`dwell_step` with the identified PI mode
     (``gain_schedule`` module docstring): where k̂_e is identified the switch wants PI for
-    every |e_f| (ε = inf) and enters it without waiting out the dwell."""
+    every |e_f| (ε = inf) and enters it without waiting out the base dwell ``min_dwell``.
+    ``dwell`` is :func:`backoff_dwell`'s; what the chatter backoff added on top of
+    ``min_dwell`` is still waited out (iteration 12: on a surface that moves under the pad
+    the identification comes and goes, and an entry that skipped the whole backed-off dwell
+    let each return of it switch again, 31 switches in 4 s on 8.1e4 N/m moving 2 mm at
+    1 Hz). Floats or (N,) arrays."""
     band = xp.where(identified, float("inf"), threshold)
-    dwell = xp.where(identified & (previous != _PI), 0.0, min_dwell)
-    return band, dwell
+    entry = xp.maximum(dwell - min_dwell, 0.0)
+    return band, xp.where(identified & (previous != _PI), entry, dwell)

@@ -52,7 +52,8 @@ class FuzzyPiSwitch(LeafSystem):
     and the PI mode passes the PI law's own damping increment b_PI - b_d; without one, ε and h are
     ``params.threshold`` and ``params.hysteresis`` and PI runs at Δb = 0 (Eq. 21). Once
     the scheduled estimator reports k̂_e identified, PI is held for every |e_f| and entered
-    without the dwell (``switching.identified_switch``, iteration 4).
+    without the base dwell (``switching.identified_switch``, iteration 4; a chatter backoff
+    above it is still waited out, iteration 12).
     """
 
     def __init__(
@@ -117,7 +118,7 @@ class FuzzyPiSwitch(LeafSystem):
             )
             entry, hysteresis = switch_thresholds(float(eps), float(h))
             threshold, dwell = identified_switch(
-                entry, dwell, self._identified.Eval(context).item() > 0.5, previous
+                entry, dwell, self._identified.Eval(context).item() > 0.5, previous, min_dwell
             )
         mode, now_held = dwell_step(
             threshold,
