@@ -152,6 +152,22 @@ def test_the_builtin_matrix_covers_the_issue_and_splits_in_pairs():
     assert {g.controller for g in matrix.tuning} == {"Duan2018", "Jung2004", "Seraji1997"}
 
 
+def test_the_holdout_matrix_shares_no_scenario_with_the_default_and_splits_in_pairs():
+    """``compare holdout`` (docs/comparison.md, "A hold-out matrix"): the same kinds at
+    values the robust defaults were never measured on, with the same controllers and grids."""
+    default, _ = load_matrix(tune=False)
+    holdout, base = load_matrix("holdout")
+    assert [c.name for c in base.controllers] == [c.name for c in default.controllers]
+    assert [g.controller for g in holdout.tuning] == [g.controller for g in default.tuning]
+    seen = {tuple(s.set) for s in default.scenarios}
+    assert not seen & {tuple(s.set) for s in holdout.scenarios}
+    names = [s.name for s in holdout.scenarios]
+    assert len(names) == 40 and not set(names) & {s.name for s in default.scenarios}
+    # Each pair (training, test) is of one kind: the name before its first "_" value.
+    for i in holdout.training_indices():
+        assert names[i].split("_")[0] == names[i + 1].split("_")[0], names[i : i + 2]
+
+
 def _run(overrides: tuple[str, ...], controller: str, duration: float):
     from avic_drake.control.config import AdaptiveVariableImpedance, ConstantImpedance
     from avic_drake.control.switching import SwitchParams

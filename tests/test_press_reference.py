@@ -163,23 +163,37 @@ def _ic_and_avic(environment, sensor, damping: float, seed: int):
     return simulate_batch(runs, duration=DURATION).columns
 
 
+#: (k_e, f_d, b_d, delay, drift, amplitude, frequency, seed) of two ideal-sensor draws of
+#: ``docs/random_draws.py --surface unknown``.
+RETURNING = {
+    # The iteration-10 trace: 2 mm at 0.25 Hz drifting -1 mm/s.
+    "traced": (96210.4, 3.4417, 30.0, 0.0, -0.001, 0.002, 0.25, 0),
+    # Seed 0, draw 25: 1 mm at 0.25 Hz drifting -1 mm/s, 2 ms delay.
+    "delayed": (73267.955, 4.242355, 400.0, 0.002, -0.001, 0.001, 0.25, 25),
+}
+
+
 @pytest.mark.parametrize("limit", [stiffness_estimator.RETRACTION_RATIO_LIMIT, 0.0])
-def test_an_unknown_surface_coming_back_onto_the_pad_is_not_a_soft_one(monkeypatch, limit):
-    """Iteration 10 (README): b_d 30 on 9.6e4 N/m, a 2 mm, 0.25 Hz surface drifting 1 mm/s
-    that the controller does not know, ideal sensor (a draw of ``docs/random_draws.py
-    --surface unknown``). The retracting pad kept f_d while the surface came back at its
-    speed: 1.4 mm for 0.05 N. With the retraction rule AVIC's peak stays below IC's and it
-    keeps contact after the first press; without it that increment set k̂_e to 92 N/m and the
-    nearly undamped pad hit the returning surface at 434 N."""
+@pytest.mark.parametrize("name", list(RETURNING))
+def test_an_unknown_surface_coming_back_onto_the_pad_is_not_a_soft_one(monkeypatch, name, limit):
+    """Iteration 10 (README): a stiff surface that the controller does not know retracts and
+    comes back. On the traced draw (b_d 30 on 9.6e4 N/m) the retracting pad kept f_d while the
+    surface came back at its speed: 1.4 mm for 0.05 N, an increment that set k̂_e to 92 N/m,
+    and the nearly undamped pad hit the returning surface at 434 N. With the retraction rule
+    AVIC's peak stays below IC's and it keeps contact after the first press. Since iteration
+    12 (an identified entry waits out the chatter backoff) that draw no longer reaches the
+    retraction at all: its peak is 5.6 N with the rule off too. The delayed draw (b_d 400 on
+    7.3e4 N/m) shows what the rule still prevents: 320 N without it, against IC's 5.3 N."""
     monkeypatch.setattr(stiffness_estimator, "RETRACTION_RATIO_LIMIT", limit)
+    stiffness, force, damping, delay, drift, amplitude, frequency, seed = RETURNING[name]
     environment = ReducedEnvironment(
-        stiffness=Schedule(times=[0.0], values=[96210.4]),
-        desired_force=Schedule(times=[0.0], values=[3.4417]),
-        surface=SurfaceMotion(amplitude=0.002, frequency=0.25, velocity=-0.001),
+        stiffness=Schedule(times=[0.0], values=[stiffness]),
+        desired_force=Schedule(times=[0.0], values=[force]),
+        surface=SurfaceMotion(amplitude=amplitude, frequency=frequency, velocity=drift),
         reference_follows_surface=False,
     )
-    force = _ic_and_avic(environment, SensorParams(), 30.0, 0)["contact_force"]
-    if limit:
+    force = _ic_and_avic(environment, SensorParams(delay=delay), damping, seed)["contact_force"]
+    if limit or name == "traced":
         assert force[1].max() < force[0].max()
         assert force[1, int(0.3 / T) :].min() > 0.0
     else:
