@@ -334,6 +334,58 @@ def test_duan_and_jung_are_the_same_integral_action_side_by_side() -> None:
         np.testing.assert_allclose(np.log(poles_d) / DT, np.log(poles_j) / DT, rtol=0.1)
 
 
+@pytest.mark.parametrize(
+    "config",
+    [
+        DuanAdaptiveImpedance(sigma=0.0, impedance=ImpedanceParams(damping=100.0)),
+        JungAdaptiveReference(eta=0.0, impedance=ImpedanceParams(damping=100.0)),
+        DuanAdaptiveImpedance(sigma=1e-5, impedance=ImpedanceParams(damping=100.0)),
+        JungAdaptiveReference(eta=1e-5, impedance=ImpedanceParams(damping=100.0)),
+    ],
+    ids=["duan_sigma_0", "jung_eta_0", "duan_sigma_1e-5", "jung_eta_1e-5"],
+)
+def test_a_zero_or_small_adaptation_gain_passes_the_check_and_runs_as_ic(config) -> None:
+    """A fresh audit: these were refused at load ("unstable, |z| = 1" at a zero gain,
+    "decays slower than the floor" at 1e-5), yet each Drake run is IC's to 2e-3 N. At a zero
+    gain the adaptation's pole is uncontrollable (the minimal realisation is IC's loop); at
+    a small one it carries under 1 % of the force (HIDDEN_MODE_SHARE)."""
+    from avic_drake.control.sampled_stability import check_controller, hidden_pole_notes
+
+    stiffness = 5000.0
+    margins = check_controller(config, stiffnesses=[stiffness])  # no SampledStabilityError
+    ic_config = ConstantImpedance(impedance=config.impedance)
+    (ic_margin,) = check_controller(ic_config, stiffnesses=[stiffness])
+    notes = hidden_pole_notes(margins)
+    if config.__dict__.get("sigma", config.__dict__.get("eta")) == 0.0:
+        (margin,) = margins
+        assert margin.spectral_radius == pytest.approx(ic_margin.spectral_radius, abs=1e-12)
+        assert notes == []
+    else:
+        (note,) = notes
+        assert "carries 0.03 % of the force" in note and "not count it" in note
+    env = ReducedEnvironment(stiffness=Schedule.constant(stiffness))
+    _, _, run = _run(env, config, duration=1.0)
+    _, _, ic = _run(env, ic_config, duration=1.0)
+    assert np.max(np.abs(run["contact_force"] - ic["contact_force"])) < 2e-3  # 0.04 % f_d
+    assert _tail_error(run) < 2e-3
+
+
+def test_a_slow_adaptation_the_force_shows_is_still_refused() -> None:
+    """The exemption is for a pole the force does not show: Duan on the softest surface with
+    a small σ (the adaptation is then most of a slow response) still counts its slow pole."""
+    from avic_drake.control.sampled_stability import (
+        SampledStabilityError,
+        analyze_controller,
+        check_controller,
+    )
+
+    slow = DuanAdaptiveImpedance(sigma=1e-4, impedance=ImpedanceParams(damping=5000.0))
+    (margin,) = analyze_controller(slow, stiffnesses=[50.0])
+    assert margin.hidden_pole is None and not margin.passes()
+    with pytest.raises(SampledStabilityError, match="decays slower than the floor"):
+        check_controller(slow, stiffnesses=[50.0])
+
+
 # --- Seraji -------------------------------------------------------------------------------
 
 

@@ -89,6 +89,14 @@ SERAJI_MODE = "impedance"
 SERAJI_ESTIMATOR_MODE = "estimator"
 
 
+def _constant_impedance(phi: np.ndarray, gamma: np.ndarray) -> DiscreteController:
+    """The minimal realisation of Duan's or Jung's law at a zero adaptation gain: the
+    adaptation state never leaves 0 (σ = 0, η = 0), so its pole at z = 1 is uncontrollable
+    and is not a loop mode (``sampled_stability``: pass a minimal realisation). What is left
+    is IC's impedance m_d ë + b_d ė = -e_f, states [e_x - e_x*, ė_x]."""
+    return DiscreteController(phi, -gamma, np.array([1.0, 0.0]))
+
+
 def duan_controller(config: DuanAdaptiveImpedance, period: float) -> DiscreteController:
     """Duan 2018 (``control/duan.py``): Eq. 12 with u = -b_d φ, φ+ = φ - σ e_f / b_d.
 
@@ -98,6 +106,8 @@ def duan_controller(config: DuanAdaptiveImpedance, period: float) -> DiscreteCon
     """
     imp = config.impedance
     phi, gamma = impedance_zoh(imp.mass, imp.damping, period)
+    if config.sigma == 0:
+        return _constant_impedance(phi, gamma)
     a = np.zeros((3, 3))
     a[:2, :2] = phi
     a[:2, 2] = imp.damping * gamma
@@ -115,6 +125,8 @@ def jung_controller(config: JungAdaptiveReference, period: float) -> DiscreteCon
     """
     imp = config.impedance
     phi, gamma = impedance_zoh(imp.mass, imp.damping, period)
+    if config.eta == 0:
+        return _constant_impedance(phi, gamma)
     gain = config.eta / imp.damping
     a = np.zeros((3, 3))
     a[:2, :2] = phi
@@ -313,11 +325,15 @@ def seraji_prior_note(
 
 
 def duan_loops(config: DuanAdaptiveImpedance, period: float) -> list[ModeLoop]:
-    return [ModeLoop(DUAN_MODE, duan_controller(config, period))]
+    # entry_damping: the adaptation's slow pole is exempt from the decay floor where the
+    # force does not show it (sampled_stability.HIDDEN_MODE_SHARE; module docstring).
+    damping = config.impedance.damping
+    return [ModeLoop(DUAN_MODE, duan_controller(config, period), entry_damping=damping)]
 
 
 def jung_loops(config: JungAdaptiveReference, period: float) -> list[ModeLoop]:
-    return [ModeLoop(JUNG_MODE, jung_controller(config, period))]
+    damping = config.impedance.damping
+    return [ModeLoop(JUNG_MODE, jung_controller(config, period), entry_damping=damping)]
 
 
 def seraji_loops(config: SerajiIndirectAdaptive, period: float) -> list[ModeLoop]:

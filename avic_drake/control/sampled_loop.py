@@ -97,7 +97,8 @@ class ModeLoop:
     # stable real pole slower than the decay floor whose share of the force is below
     # ``sampled_stability.HIDDEN_MODE_SHARE`` does not count against the floor (the paper's
     # PI mode with the integral reset on entry: the integral's slow pole, nearly cancelled
-    # by the loop's zero). None: every pole counts.
+    # by the loop's zero; Duan's and Jung's adaptation at a small gain, whose states start at
+    # 0). None: every pole counts.
     entry_damping: float | None = None
 
 

@@ -640,8 +640,9 @@ def hidden_pole_notes(margins: Sequence[StabilityMargin]) -> list[str]:
             f"{controller}: {mode} mode's pole z = {z.real:.8g} (decay {decay:.4g} 1/s, below "
             f"the floor {MIN_DECAY_RATE:g} 1/s) on k_e = {m.stiffness:.6g} N/m carries "
             f"{100 * m.hidden_share:.2g} % of the force (a step of f_d, a 1 N entry error), at "
-            f"most {100 * HIDDEN_MODE_SHARE:g} %: the loop's zero nearly cancels it (the "
-            "integral, reset on entry), so the floor does not count it"
+            f"most {100 * HIDDEN_MODE_SHARE:g} %: the loop's zero nearly cancels it (a slow "
+            "integral state: the PI integral, reset on entry, or a baseline's adaptation), so "
+            "the floor does not count it"
         )
     return lines
 
