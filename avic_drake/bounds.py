@@ -81,6 +81,13 @@ MAX_SCHEDULE_POINTS = 1000
 MAX_FORCE = 1e5
 #: Why, in a message on MAX_FORCE.
 FORCE_WHY = "the largest force input; avic_drake.bounds"
+#: Largest target mass [N s²/m] and damping [N s/m] of an impedance: at b = 1e9 even
+#: MAX_FORCE moves the pad 0.1 mm/s, far past any force-tracking use, while 1e20 overflowed
+#: the robust schedule to a nan damping at the first step (exit 3 after ``check`` passed; a
+#: fresh audit).
+MAX_IMPEDANCE = 1e9
+#: Why, in a message on MAX_IMPEDANCE.
+IMPEDANCE_WHY = "the largest target mass or damping; avic_drake.bounds"
 #: Estimated wall time above which ``avic-drake run`` notes the cost before it starts [s].
 LONG_RUN_NOTE_SECONDS = 600.0
 

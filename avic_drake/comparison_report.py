@@ -16,7 +16,7 @@ __all__ = ["COMPARISON_FOLDER", "avic_losses", "format_markdown", "write_compari
 #: The files write_comparison writes (tuning.csv only if tuned).
 FILES = ("comparison.csv", "comparison.md", "comparison.png", "tuned_gains.yaml", "tuning.csv")
 #: The output folder of ``avic-drake compare``: only these files (run_folder.FolderKind).
-COMPARISON_FOLDER = FolderKind("comparison", "comparison.csv", FILES)
+COMPARISON_FOLDER = FolderKind("comparison", "comparison.csv", FILES, header=tuple(COLUMNS))
 
 
 def _fmt(value, digits: int = 3) -> str:

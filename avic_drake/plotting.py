@@ -29,6 +29,7 @@ from avic_drake.control.switching import Mode
 from avic_drake.metrics import SETTLING_BAND
 from avic_drake.plotting_fuzzy import (
     finish_axes,
+    plain_text,
     plot_control_surface,
     plot_membership_functions,
     plot_rule_table,
@@ -131,7 +132,7 @@ def plot_force(runs: Sequence[ControllerRun], *, title: str = "") -> Figure:
             title=_panel_title(title or "Force tracking", name, elements),
         )
         axes.legend(loc="lower right")
-    return figure
+    return plain_text(figure)
 
 
 def nominal_damping(result: ScenarioRun) -> dict[str, float]:
@@ -170,7 +171,7 @@ def plot_damping_increment(
             title=_panel_title(title or "Damping increment Δb (Figs. 11, 13)", name, elements),
         )
         axes.legend(loc="lower right")
-    return figure
+    return plain_text(figure)
 
 
 def plot_damping(runs: Sequence[ControllerRun], *, title: str = "") -> Figure:
@@ -196,7 +197,7 @@ def plot_damping(runs: Sequence[ControllerRun], *, title: str = "") -> Figure:
         )
         axes.legend(loc="lower right")
     _draw_modes(mode_axes, runs)
-    return figure
+    return plain_text(figure)
 
 
 def mode_intervals(time: np.ndarray, mode: np.ndarray) -> list[tuple[Mode, float, float]]:
@@ -244,7 +245,7 @@ def plot_mode_timeline(runs: Sequence[ControllerRun], *, title: str = "") -> Fig
     axes = figure.subplots()
     _draw_modes(axes, runs)
     axes.set_title(title or "Fuzzy / PI mode (Eq. 21)")
-    return figure
+    return plain_text(figure)
 
 
 def plot_tracking_error(
@@ -279,7 +280,7 @@ def plot_tracking_error(
         axes, ylabel=f"{column} [{unit}]", title=title or "Inner-loop tracking error x_c - x"
     )
     axes.legend(loc="upper right")
-    return figure
+    return plain_text(figure)
 
 
 #: Above this many segments the comparison chart labels every n-th segment only and leaves
@@ -337,7 +338,7 @@ def plot_comparison(
         axes.grid(alpha=0.3, axis="y")
     panels[0].legend(fontsize="small")
     figure.suptitle(title or "Per-segment metrics")
-    return figure
+    return plain_text(figure)
 
 
 def _segment_labels(run: ControllerRun) -> list[str]:
@@ -424,4 +425,4 @@ def plot_vibration(runs: Sequence[ControllerRun], *, title: str = "") -> Figure:
     finish_axes(bottom, ylabel="support point [mm]", title="")
     for axes in (top, middle, bottom):
         axes.legend(fontsize=7, loc="upper left")
-    return figure
+    return plain_text(figure)

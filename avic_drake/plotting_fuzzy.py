@@ -7,8 +7,19 @@ Matplotlib ``Figure`` objects, no pyplot state; :mod:`avic_drake.plotting` re-ex
 import numpy as np
 from matplotlib.colors import BoundaryNorm, ListedColormap
 from matplotlib.figure import Figure
+from matplotlib.text import Text
 
 from avic_drake.control.fuzzy import DOMAIN, LABELS, FuzzyDampingInference, FuzzyParams
+
+
+def plain_text(figure: Figure) -> Figure:
+    """``figure`` with every text drawn as written, not as mathtext: titles, legends and tick
+    labels carry user strings (a scenario's description and name, controller and matrix
+    scenario names), and one like ``cost $x^$`` made matplotlib raise at savefig, after the
+    run had simulated (a fresh audit). Call it before ``savefig``."""
+    for text in figure.findobj(Text):
+        text.set_parse_math(False)
+    return figure
 
 
 def finish_axes(axes, *, xlabel: str = "time [s]", ylabel: str, title: str) -> None:

@@ -13,7 +13,7 @@ import numpy as np
 from matplotlib.colors import TwoSlopeNorm
 from matplotlib.figure import Figure
 
-from avic_drake.plotting_fuzzy import finish_axes
+from avic_drake.plotting_fuzzy import finish_axes, plain_text
 
 __all__ = ["plot_comparison_heatmap", "plot_sweep", "plot_sweep_summary", "plot_tradeoff"]
 
@@ -71,7 +71,7 @@ def plot_sweep_summary(rows: Sequence[dict], parameters: Sequence[str]) -> Figur
         axes.set_visible(False)
     if panels[0].get_legend_handles_labels()[0]:  # none when no run has a finite cost
         panels[0].legend(fontsize="small")
-    return figure
+    return plain_text(figure)
 
 
 def plot_comparison_heatmap(
@@ -110,7 +110,7 @@ def plot_comparison_heatmap(
     axes.set_yticks(range(len(scenarios)), scenarios, fontsize=8)
     axes.set_title(title or f"{metric} (colour: log10 of the ratio to the scenario's best)")
     figure.colorbar(image, ax=axes, label=f"log10({metric} / best)")
-    return figure
+    return plain_text(figure)
 
 
 def plot_sweep(
@@ -140,7 +140,7 @@ def plot_sweep(
         finish_axes(axes, xlabel=xlabel or parameter, ylabel="", title=metric)
     if best is not None:
         panels[0].legend(fontsize="small")
-    return figure
+    return plain_text(figure)
 
 
 def plot_tradeoff(
@@ -178,4 +178,4 @@ def plot_tradeoff(
         axes.plot([best[x]], [best[y]], "r*", ms=14, label=f"argmin J: {best[parameter]:g}")
         axes.legend()
     finish_axes(axes, xlabel=xlabel, ylabel=ylabel, title=title or f"Trade-off over {parameter}")
-    return figure
+    return plain_text(figure)

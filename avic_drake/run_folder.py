@@ -39,6 +39,7 @@ A target that is a symbolic link is written through: the command replaces the fo
 link points to (staged beside it, locked beside it) and the link stays as it is.
 """
 
+import csv
 import dataclasses
 import errno
 import fcntl
@@ -80,6 +81,10 @@ class FolderKind:
     what: str
     marker: str
     files: tuple[str, ...] = ()
+    # Columns the marker's CSV header must hold for the folder to count as the command's
+    # (empty: no header check). A user's own ``sweep.csv`` or ``comparison.csv`` in a folder
+    # was replaced on its file name alone (a fresh audit).
+    header: tuple[str, ...] = ()
 
 
 #: The folder of ``avic-drake run``: metrics.json and the files of its manifest.
@@ -125,6 +130,18 @@ def _listed_manifest(metrics: pathlib.Path) -> list[str] | None:
     return None
 
 
+def _missing_columns(marker: pathlib.Path, header: tuple[str, ...]) -> str | None:
+    """The first of ``header``'s columns the CSV ``marker``'s first line lacks, else None."""
+    if not header:
+        return None
+    try:
+        with marker.open(encoding="utf-8", newline="") as file:
+            first = next(csv.reader(file), [])
+    except (OSError, UnicodeDecodeError, csv.Error):
+        first = []
+    return next((column for column in header if column not in first), None)
+
+
 def resolved_target(target: pathlib.Path) -> pathlib.Path:
     """The absolute folder a run into ``target`` writes: a symbolic link's target (so the
     folder swap replaces the folder, not the link), else ``target`` itself."""
@@ -168,6 +185,13 @@ def check_output_folder(target: pathlib.Path, kind: FolderKind = RUN_FOLDER) -> 
                     f"--output {shown}: the folder is not empty and its {kind.marker} has no "
                     f"manifest of an avic-drake {what}, so it is not a {what} folder; a {what} "
                     "replaces its folder: choose a new or empty one"
+                )
+            missing = _missing_columns(marker, kind.header)
+            if missing:
+                raise OutputFolderError(
+                    f"--output {shown}: its {kind.marker} is not one an avic-drake {what} "
+                    f"wrote (its header has no {missing!r} column), so it is not a {what} "
+                    f"folder; a {what} replaces its folder: choose a new or empty one"
                 )
             extra = [n for n in entries if n not in manifest and n != kind.marker]
             if extra:

@@ -20,6 +20,7 @@ Tagged mappings (``!AdaptiveVariableImpedance {...}``) are kept as :class:`Tagge
 """
 
 import dataclasses
+import math
 import os
 import pathlib
 import re
@@ -208,8 +209,71 @@ def _construct_float(loader: yaml.SafeLoader, node: yaml.ScalarNode) -> object:
 _StrictLoader.add_constructor("tag:yaml.org,2002:float", _construct_float)
 
 
+#: Deepest nesting of mappings and lists a document may have. The deepest built-in file
+#: (the cell's directives) nests 7 levels; past ~330 PyYAML's recursive composer raised
+#: RecursionError, a traceback (a fresh audit: a 1 kB scenario of nested lists), and every
+#: typed loader recurses too.
+MAX_NESTING = 64
+
+
+#: Largest integer a document may hold (int64): a 400-digit integer overflowed the float
+#: conversion of the field rules, a traceback (a fresh audit).
+MAX_INTEGER = 2**63 - 1
+
+
+def _nesting_depth(document: object) -> tuple[int, tuple[str, int] | None]:
+    """(levels of mappings and lists, (key path, value) of the first integer above
+    :data:`MAX_INTEGER` or None) of a parsed document; iterative, no recursion limit."""
+    deepest, huge, stack = 0, None, [(document, 1, "")]
+    while stack:
+        node, depth, path = stack.pop()
+        if isinstance(node, Tagged):
+            stack.append((node.value, depth, path))
+            continue
+        if isinstance(node, bool):
+            continue
+        if isinstance(node, int):
+            if abs(node) > MAX_INTEGER and huge is None:
+                huge = (path, node)
+            continue
+        if isinstance(node, dict):
+            children = [(v, f"{path}.{k}" if path else str(k)) for k, v in node.items()]
+            children += [(k, path) for k in node]
+        elif isinstance(node, list):
+            children = [(v, f"{path}[{i}]") for i, v in enumerate(node)]
+        else:
+            continue
+        deepest = max(deepest, depth)
+        if depth <= MAX_NESTING:
+            stack.extend((child, depth + 1, where) for child, where in children)
+    return deepest, huge
+
+
 def parse(text: str, name: str, *, error: _Error = ConfigError) -> object:
-    """The YAML document in ``text``; ``error`` naming ``name`` and the line if it is malformed."""
+    """The YAML document in ``text``; ``error`` naming ``name`` and the line if it is malformed,
+    or if it nests mappings and lists deeper than :data:`MAX_NESTING`."""
+    try:
+        document = _parse(text, name, error=error)
+    except RecursionError:
+        document, depth, huge = None, math.inf, None
+    else:
+        depth, huge = _nesting_depth(document)
+    if depth > MAX_NESTING:
+        raise error(
+            f"{name}: mappings and lists nested more than {MAX_NESTING} levels deep (no "
+            "avic-drake file needs more than a few)"
+        )
+    if huge is not None:
+        where, value = huge
+        digits = str(abs(value))
+        raise error(
+            f"{name}: {where or 'the document'}: the integer {'-' if value < 0 else ''}"
+            f"{digits[:6]}... ({len(digits)} digits) is too large (at most 2**63 - 1)"
+        )
+    return document
+
+
+def _parse(text: str, name: str, *, error: _Error) -> object:
     try:
         return yaml.load(text, Loader=_StrictLoader)  # noqa: S506 - _StrictLoader is a SafeLoader
     except _DuplicateKeyError as e:

@@ -17,6 +17,7 @@ m s² + b s - k_e has a root in the right half-plane for every k_e > 0.
 import dataclasses
 
 from avic_drake.control import _array as xp
+from avic_drake.bounds import IMPEDANCE_WHY, MAX_IMPEDANCE
 from avic_drake.control._array import Real
 from avic_drake.control.errors import ControllerConfigError
 from avic_drake.validation import Rule, check_fields
@@ -26,9 +27,9 @@ from avic_drake.validation import Rule, check_fields
 class ImpedanceParams:
     """Target impedance of Eq. 1 with k_d = 0 (Eq. 8); see Eqs. 9 and 12."""
 
-    # Target mass m_d [N s²/m]; > 0.
+    # Target mass m_d [N s²/m]; in (0, MAX_IMPEDANCE = 1e9].
     mass: float = 1.0
-    # Target damping b_d (b_0 in Sect. 5) [N s/m]; > 0.
+    # Target damping b_d (b_0 in Sect. 5) [N s/m]; in (0, MAX_IMPEDANCE = 1e9].
     damping: float = 400.0
     # Lowest total damping b_d + Δb the law will use [N s/m]; 0 < floor <= b_d.
     damping_floor: float = 10.0
@@ -41,8 +42,12 @@ class ImpedanceParams:
             self,
             prefix,
             {
-                "mass": Rule(lo=0.0, lo_open=True, unit="N s²/m", why="m_d"),
-                "damping": Rule(lo=0.0, lo_open=True, unit="N s/m", why="b_d"),
+                "mass": Rule(
+                    lo=0.0, lo_open=True, hi=MAX_IMPEDANCE, unit="N s²/m", why=IMPEDANCE_WHY
+                ),
+                "damping": Rule(
+                    lo=0.0, lo_open=True, hi=MAX_IMPEDANCE, unit="N s/m", why=IMPEDANCE_WHY
+                ),
                 "damping_floor": Rule(lo=0.0, lo_open=True, unit="N s/m"),
                 "max_velocity": Rule(lo=0.0, unit="m/s", why="0 = no limit"),
             },
