@@ -3,7 +3,10 @@
 A matrix (:class:`ComparisonMatrix`, YAML; the built-in one is
 ``avic_drake/matrices/default.yaml``) is a base scenario, the controllers to compare and a
 list of scenarios, each a list of ``--set`` assignments over the base
-(``controllers[*].impedance.damping=10`` sets b_d of every controller). Scenario ``i``
+(``controllers[*].impedance.damping=10`` sets b_d of every controller; ``controllers[*].sigma``
+sets Duan's σ and is left out of the runs of the controllers without a ``sigma``; an index
+path ``controllers[1].`` is refused, as each run keeps only its own controller, and so is a
+``set`` of a gain that ``tuning`` tunes or ``--gains`` gives). Scenario ``i``
 runs with noise seed ``seed + i``, the same for every controller (common random numbers).
 
 Fairness. The matrix splits its scenarios into a training half (``training: even``: the
@@ -31,6 +34,7 @@ import dataclasses
 import itertools
 import math
 import pathlib
+import sys
 
 from avic_drake.bounds import check_total_runs, check_total_steps, control_steps
 from avic_drake.control.config import (
@@ -90,13 +94,65 @@ class MatrixError(ScenarioError):
     """A comparison matrix cannot be loaded or breaks a rule; the message names the key."""
 
 
+#: A scenario ``set`` path with this prefix applies to every controller of the matrix that
+#: has the field (the only way a matrix scenario sets a controller's field).
+WILDCARD = "controllers[*]."
+
+
+def _has_field(config: object, path: str) -> bool:
+    """Whether dataclass ``config`` has the field at dotted ``path`` (``impedance.damping``);
+    a part with an index (``output_range[0]``) needs only its field, the set checks the index."""
+    node = config
+    for part in path.split("."):
+        name, bracket, _ = part.partition("[")
+        name = name.strip()
+        if not dataclasses.is_dataclass(node) or name not in {
+            f.name for f in dataclasses.fields(node)
+        }:
+            return False
+        if bracket:
+            return True
+        node = getattr(node, name)
+    return True
+
+
+def _applies(assignment: str, config: object) -> bool:
+    """Whether a scenario's ``set`` assignment is applied to the runs of controller
+    ``config``: a ``controllers[*].`` one only if it has the field; any other always."""
+    path = assignment.partition("=")[0].strip()
+    return not path.startswith(WILDCARD) or _has_field(config, path[len(WILDCARD) :])
+
+
+def _overrides(path: str, value: str, gain: str) -> bool:
+    """Whether setting ``path`` (into a controller's config) to the YAML ``value`` sets the
+    field at ``gain``: the same path, a path under it, or a group holding it whose mapping
+    names it (``impedance={stiffness: 300}`` sets ``impedance.stiffness``; a group's set
+    keeps the fields it does not name)."""
+    if path == gain or path.startswith((gain + ".", gain + "[")):
+        return True
+    if not gain.startswith(path + "."):
+        return False
+    try:
+        node = parse(f"v: {value.strip()}\n", "set", error=MatrixError)["v"]
+    except (MatrixError, TypeError, KeyError):
+        return True  # not a value the set could apply: refused either way
+    for key in gain[len(path) + 1 :].split("."):
+        if not isinstance(node, dict):
+            return True
+        if key not in node:
+            return False
+        node = node[key]
+    return True
+
+
 @dataclasses.dataclass(kw_only=True)
 class MatrixScenario:
     """One scenario of the matrix: the base with some fields set."""
 
     # Name in the table; unique.
     name: str = ""
-    # `--set` assignments over the base (`controllers[*].` = every controller with the field).
+    # `--set` assignments over the base (`controllers[*].` = every controller with the field;
+    # a controller's runs get only the ones it has the field of; no `controllers[N].`).
     set: list[str] = dataclasses.field(default_factory=list)
 
 
@@ -195,6 +251,79 @@ class ComparisonMatrix:
                         f"tuning[{i}].parameters[{j}].choices: tuned gains must be numbers"
                     )
         self.cost_weights()
+        self.check_sets()
+
+    def check_sets(self) -> None:
+        """MatrixError naming the scenario and the path if a scenario's ``set`` names a
+        controller by index (each task keeps only the controller it runs, so ``controllers[N]``
+        means no fixed one), sets the whole list or a controller's name, sets a field no
+        controller has, or sets a gain ``tuning`` tunes (every candidate would run the set
+        value, and the report would name a gain never run)."""
+        for i, j, path, _ in self._controller_sets():
+            where = f"scenarios[{i}] ({self.scenarios[i].name}).set[{j}]: {path}"
+            if not path.startswith(WILDCARD):
+                if path == "controllers":
+                    raise MatrixError(
+                        f"{where}: sets the whole controllers list; a matrix compares its own "
+                        "`controllers`: set their fields with controllers[*].FIELD=..."
+                    )
+                field = path.partition(".")[2] or "FIELD"
+                raise MatrixError(
+                    f"{where}: a matrix runs each controller on its own (its runs keep only "
+                    f"that controller, so an index names no fixed one): write "
+                    f"{WILDCARD}{field}, which sets every controller of the matrix that has "
+                    "the field (a set cannot name one controller)"
+                )
+            field = path[len(WILDCARD) :]
+            if field.split(".")[0].partition("[")[0] == "name":
+                raise MatrixError(
+                    f"{where}: a controller's name is its row in the tables, set in the "
+                    "matrix's `controllers`, not per scenario"
+                )
+            if not any(_has_field(c, field) for c in self.controllers):
+                kinds = ", ".join(f"{c.name} ({type(c).__name__})" for c in self.controllers)
+                raise MatrixError(
+                    f"{where}: no controller of the matrix has the field {field!r} ({kinds})"
+                )
+        tuned = {
+            g.controller: (k, [p.path for p in g.parameters]) for k, g in enumerate(self.tuning)
+        }
+        for name, (k, paths) in tuned.items():
+            conflict = self.set_conflict(name, paths)
+            if conflict:
+                where, gain = conflict
+                raise MatrixError(
+                    f"{where} sets {name}'s {gain}, which tuning[{k}] tunes: every candidate "
+                    "would run the set value and the report would name a gain never run; drop "
+                    "it from the set or from the tuning grid"
+                )
+
+    def _controller_sets(self) -> list[tuple[int, int, str, str]]:
+        """(scenario index, set index, path, value) of every scenario assignment whose path
+        starts at ``controllers``."""
+        found = []
+        for i, scenario in enumerate(self.scenarios):
+            for j, assignment in enumerate(scenario.set):
+                path, _, value = assignment.partition("=")
+                path = path.strip()
+                if path.split(".")[0].partition("[")[0].strip() == "controllers":
+                    found.append((i, j, path, value))
+        return found
+
+    def set_conflict(self, controller: str, gains: list[str]) -> tuple[str, str] | None:
+        """The first scenario ``set`` that overrides one of the ``gains`` (paths into the
+        config) of the matrix's controller named ``controller``, as (``scenarios[i] (name).set[j]:
+        PATH``, the gain's path); None if none does."""
+        config = next((c for c in self.controllers if c.name == controller), None)
+        if config is None:
+            return None
+        for i, j, path, value in self._controller_sets():
+            if not path.startswith(WILDCARD) or not _has_field(config, path[len(WILDCARD) :]):
+                continue
+            for gain in gains:
+                if _overrides(path[len(WILDCARD) :], value, gain.removeprefix(WILDCARD)):
+                    return f"scenarios[{i}] ({self.scenarios[i].name}).set[{j}]: {path}", gain
+        return None
 
     def check_seeds(self, seed: int, label: str) -> None:
         """``seed`` (named ``label``) and the last scenario's, ``seed`` + n - 1, are uint32."""
@@ -229,13 +358,16 @@ def load_matrix(
     tune: bool = True,
     include_training: bool = False,
     seed: int | None = None,
+    gains: dict[str, dict[str, float]] | None = None,
 ) -> tuple[ComparisonMatrix, Scenario]:
     """Loads a matrix (a built-in name, default ``default``, or a file) and its base scenario
     (with the matrix's controllers and duration); MatrixError naming the key if it does not
     fit. ``seed`` (``compare --seed``) replaces the matrix's noise seed. Every (scenario,
     controller) task, and with ``tune`` every tuning candidate, is built and validated, and
     the comparison's cost bounded (:func:`check_comparison_cost`, with ``tune`` and
-    ``include_training`` as ``run_comparison`` will run it), before anything runs.
+    ``include_training`` as ``run_comparison`` will run it), before anything runs. With
+    ``gains`` (``--gains``), a scenario ``set`` that overrides one of them is refused
+    (:func:`check_gains`; ``run_comparison`` checks it too).
     """
     name_or_path = name_or_path or "default"
     builtins = builtin_matrices()
@@ -253,6 +385,8 @@ def load_matrix(
         matrix = dataclasses.replace(matrix, seed=seed)
     try:
         matrix.validate()
+        if gains is not None:
+            check_gains(matrix, gains)
         base_name = matrix.base
         if base_name.endswith((".yaml", ".yml")) and not pathlib.Path(base_name).is_absolute():
             candidate = path.parent / base_name
@@ -345,7 +479,7 @@ def _tasks(matrix: ComparisonMatrix, base: Scenario, indices: list[int]) -> list
     return [
         RunTask(
             scenario=base,
-            overrides=tuple(matrix.scenarios[i].set),
+            overrides=tuple(a for a in matrix.scenarios[i].set if _applies(a, controller)),
             controller=controller.name,
             seed=matrix.seed + i,
             label=matrix.scenarios[i].name,
@@ -376,7 +510,7 @@ def tune_controllers(
             weights=matrix.cost_weights(),
             executor=executor,
             labels=[matrix.scenarios[i].name for i in train],
-            overrides=[matrix.scenarios[i].set for i in train],
+            overrides=[[a for a in matrix.scenarios[i].set if _applies(a, config)] for i in train],
             seeds=[matrix.seed + i for i in train],
             require_stable=True,
             progress=progress,
@@ -443,6 +577,21 @@ def apply_gains(
     return dataclasses.replace(base, controllers=controllers)
 
 
+def check_gains(
+    matrix: ComparisonMatrix, gains: dict[str, dict[str, float]], where: str = "--gains"
+) -> None:
+    """MatrixError naming the scenario, the path and the gain if a scenario's ``set``
+    overrides one of the given ``gains`` (the runs would use the set value, not the gain)."""
+    for name, values in gains.items():
+        conflict = matrix.set_conflict(name, list(values))
+        if conflict:
+            at, gain = conflict
+            raise MatrixError(
+                f"{at} sets {name}'s {gain}, which {where} gives: the runs would use the set "
+                "value, not the given gain; drop it from the set or from the gains"
+            )
+
+
 def load_gains(path: str | pathlib.Path) -> dict[str, dict[str, float]]:
     """Reads a tuned_gains.yaml (``gains: {controller: {path: value}}``, or the bare
     ``{controller: {path: value}}``) strictly, as scenarios are read (yaml_strict: UTF-8, no
@@ -467,6 +616,12 @@ def load_gains(path: str | pathlib.Path) -> dict[str, dict[str, float]]:
                 raise MatrixError(f"{where}: {name}: gain paths are strings, got {key!r}")
             if isinstance(value, bool) or not isinstance(value, (int, float)):
                 raise MatrixError(f"{where}: {name}.{key} must be a number, got {value!r}")
+            if isinstance(value, int) and abs(value) > sys.float_info.max:
+                digits = math.floor(math.log10(abs(value))) + 1
+                raise MatrixError(
+                    f"{where}: {name}.{key} must be a finite number, got an integer of "
+                    f"about {digits} digits, too large for a float (at most 1.8e308)"
+                )
     return {name: {k: float(v) for k, v in values.items()} for name, values in raw.items()}
 
 
@@ -503,6 +658,8 @@ def run_comparison(
     the training half with ``include_training``) through ``executor``."""
     executor = executor or SerialExecutor()
     tuning: dict[str, SweepResult] = {}
+    if gains is not None:
+        check_gains(matrix, gains)  # before anything runs
     if gains is None:
         gains, tuning = tune_controllers(matrix, base, executor=executor, progress=progress)
     tuned = apply_gains(base, gains)

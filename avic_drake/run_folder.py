@@ -186,18 +186,18 @@ def check_output_folder(target: pathlib.Path, kind: FolderKind = RUN_FOLDER) -> 
                     f"manifest of an avic-drake {what}, so it is not a {what} folder; a {what} "
                     "replaces its folder: choose a new or empty one"
                 )
+            extra = [n for n in entries if n not in manifest and n != kind.marker]
+            if extra:
+                raise OutputFolderError(
+                    f"--output {shown}: holds {extra[0]!r}, which its {what} did not "
+                    f"write; a {what} replaces its folder: move it or choose another"
+                )
             missing = _missing_columns(marker, kind.header)
             if missing:
                 raise OutputFolderError(
                     f"--output {shown}: its {kind.marker} is not one an avic-drake {what} "
                     f"wrote (its header has no {missing!r} column), so it is not a {what} "
                     f"folder; a {what} replaces its folder: choose a new or empty one"
-                )
-            extra = [n for n in entries if n not in manifest and n != kind.marker]
-            if extra:
-                raise OutputFolderError(
-                    f"--output {shown}: holds {extra[0]!r}, which its {what} did not "
-                    f"write; a {what} replaces its folder: move it or choose another"
                 )
         _probe_writable(target.parent, shown)
         _probe_writable(target, shown)  # the old folder's files must be deletable

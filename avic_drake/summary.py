@@ -11,7 +11,7 @@ counted as tracking error. Aggregated over segments (and over supporting element
   ±2 % of f_d); ``inf`` if any segment does not settle;
 - ``overshoot``: the largest segment overshoot [N];
 - ``steady_state_error``: the largest segment steady-state error, mean |f - f_d| over
-  the segment's last 20 % [N];
+  the segment's last 20 % [N]; nan where a segment is too short to have one;
 - ``mode_switches``: how often the ``mode`` column changes over the whole run;
 - ``stable``: bounded and no limit cycle, defined as all of
   1. every logged force and position is finite;
@@ -108,7 +108,12 @@ def summarize_run(run, *, force_column: str = "contact_force") -> RunSummary:
             measured.append(m)
             iae += m.iae
             overshoot = max(overshoot, m.overshoot)
-            steady = max(steady, m.steady_state_error)
+            # None: a segment too short for a steady window (a 1 ms run): not measured,
+            # so nan, which a later max() keeps (a sweep of such runs raised TypeError).
+            if m.steady_state_error is None or math.isnan(steady):
+                steady = math.nan
+            else:
+                steady = max(steady, m.steady_state_error)
             settling = max(settling, m.settling_time if m.settled else math.inf)
         last = element.segments[-1]
         window = (t >= last.end - STEADY_FRACTION * (last.end - last.start) - 1e-9) & (
@@ -116,7 +121,12 @@ def summarize_run(run, *, force_column: str = "contact_force") -> RunSummary:
         )
         if np.count_nonzero(np.diff(mode[window])):
             reasons.append(f"{p}mode switches in the last 20 % (limit cycle)")
-        if last.desired_force > 0 and finite[window].all() and np.min(force[window]) <= 0:
+        if (
+            last.desired_force > 0
+            and window.any()
+            and finite[window].all()
+            and np.min(force[window]) <= 0
+        ):
             reasons.append(f"{p}contact lost in the last 20 % (chatter)")
     if not run.elements or not any(e.segments for e in run.elements):
         settling = iae = overshoot = steady = math.nan

@@ -92,13 +92,20 @@ class CostWeights:
 
 
 def segment_cost(segment: SegmentMetrics, weights: CostWeights) -> float:
-    """IAE + w_os overshoot + w_ss steady-state error + w_ns [not settled] of one segment."""
+    """IAE + w_os overshoot + w_ss steady-state error + w_ns [not settled] of one segment;
+    nan where the segment is too short to have a steady state (a 1 ms run: not measured)."""
+    steady = segment.steady_state_error
     return (
         segment.iae
         + weights.overshoot * segment.overshoot
-        + weights.steady_state_error * segment.steady_state_error
+        + weights.steady_state_error * (math.nan if steady is None else steady)
         + (0.0 if segment.settled else weights.not_settled)
     )
+
+
+def _cost_key(cost: float) -> float:
+    """A row's cost for choosing the cheapest: a cost not measured (nan) is never best."""
+    return math.inf if math.isnan(cost) else cost
 
 
 def segments_cost(segments: Sequence[SegmentMetrics], weights: CostWeights | None = None) -> float:
@@ -254,9 +261,9 @@ def sweep(
         for values, runs in zip(candidates, by_candidate, strict=True)
     ]
     if require_stable:
-        best = min(rows, key=lambda row: (row["unstable_scenarios"], row["cost"]))
+        best = min(rows, key=lambda row: (row["unstable_scenarios"], _cost_key(row["cost"])))
     else:
-        best = min(rows, key=lambda row: row["cost"])
+        best = min(rows, key=lambda row: _cost_key(row["cost"]))
     best_config = base
     for path in paths:
         best_config = replace_path(best_config, path, best[path])

@@ -32,7 +32,11 @@ Before anything runs, :func:`load_sweep_spec` bounds the sweep (:mod:`avic_drake
 runs from the spec's sizes, then control steps) and builds and validates every variant's
 scenario (all but the sampled-loop check, whose refusal is a run's result); a value that
 does not fit is a SweepSpecError naming the variant, the path and the value. A path is
-varied once; seeds ``seed`` .. ``seed + repeats - 1`` are Drake seeds (uint32).
+varied once, and not also fixed by ``set``; a key the mode ignores (``samples`` in grid
+mode, a parameter's ``count`` in random mode) is refused; seeds ``seed`` ..
+``seed + repeats - 1`` are Drake seeds (uint32). A sweep whose runs are estimated to take
+longer than ``bounds.LONG_RUN_NOTE_SECONDS`` prints a one-line note on stderr
+(:func:`sweep_cost_note`) when every check has passed, just before its runs start.
 """
 
 import csv
@@ -41,10 +45,19 @@ import itertools
 import math
 import pathlib
 import re
+import sys
+from collections.abc import Callable, Mapping
 
 import numpy as np
 
-from avic_drake.bounds import check_total_runs, check_total_steps, control_steps
+from avic_drake.bounds import (
+    LONG_RUN_NOTE_SECONDS,
+    SECONDS_PER_STEP,
+    _duration_text,
+    check_total_runs,
+    check_total_steps,
+    control_steps,
+)
 from avic_drake.errors import ConfigError
 from avic_drake.executor import Executor, SerialExecutor
 from avic_drake.run_folder import FolderKind
@@ -52,25 +65,37 @@ from avic_drake.scenario import Scenario, ScenarioError, apply_overrides, load_s
 from avic_drake.sweep import CostWeights, run_cost
 from avic_drake.tasks import RunResult, RunTask, expand_wildcards, task_scenario
 from avic_drake.validation import check_seed
-from avic_drake.yaml_strict import load_typed_file
+from avic_drake.yaml_strict import Tagged, load_file, load_typed_file
 
 __all__ = [
     "SweepParameter",
     "SweepSpec",
     "SweepSpecError",
     "Variant",
+    "estimate_sweep_seconds",
     "format_sweep_table",
     "load_sweep_spec",
     "run_sweep_spec",
     "spec_tasks",
     "spec_variants",
+    "sweep_cost_note",
     "write_sweep_csv",
 ]
 
 MODES = ("grid", "random")
 
+#: Wall time of each sweep task beyond its control steps [s]: the scenario validation of
+#: the task's run (the sampled-loop check of apply_overrides, about 25 ms a task, README
+#: "Sweeps and the comparison"; 18 ms measured on 500 tasks of 0.01 s). A sweep of many
+#: short runs is dominated by it, not by its steps. (The load's check of every variant,
+#: about 4 ms a variant, bounds.py, is done before the note: at most 1e5 x 4 ms = 400 s,
+#: under LONG_RUN_NOTE_SECONDS.)
+SECONDS_PER_TASK = 25e-3
+
 #: The output folder of ``avic-drake sweep``: only these files (run_folder.FolderKind).
-SWEEP_FOLDER = FolderKind("sweep", "sweep.csv", ("sweep.csv", "sweep.png"))
+SWEEP_FOLDER = FolderKind(
+    "sweep", "sweep.csv", ("sweep.csv", "sweep.png"), header=("seed", "controller", "cost")
+)
 
 
 class SweepSpecError(ScenarioError):
@@ -234,11 +259,15 @@ class SweepSpec:
     # Weights of the sweep cost J (CostWeights: overshoot, steady_state_error, not_settled).
     weights: dict[str, float] = dataclasses.field(default_factory=dict)
 
-    def validate(self) -> None:
+    def validate(self, document: Mapping | None = None) -> None:
+        """Every rule of the module docstring. ``document``: the spec as parsed (a mapping),
+        to tell a key written from a default (a key the mode ignores is refused even when
+        written with its default value); without it, a value other than the default."""
         if not self.scenario:
             raise SweepSpecError("scenario: a built-in name or a scenario file is needed")
         if self.mode not in MODES:
             raise SweepSpecError(f"mode must be one of {MODES}, got {self.mode!r}")
+        self._check_mode_keys(document)
         for name in ("samples", "repeats"):
             if getattr(self, name) < 1:
                 raise SweepSpecError(f"{name} must be >= 1, got {getattr(self, name)}")
@@ -256,7 +285,50 @@ class SweepSpec:
             raise SweepSpecError("parameters: at least one varied field is needed")
         check_parameters(self.parameters, "parameters", error=SweepSpecError)
         self._check_owned_fields()
+        self._check_set_and_varied()
         self.cost_weights()
+
+    def _check_mode_keys(self, document: Mapping | None) -> None:
+        """``samples`` shapes random mode only and a parameter's ``count`` grid mode only
+        (random mode draws uniformly over a ``range``): either, given in the other mode,
+        would be silently ignored (``samples: 50`` in grid mode ran the grid's variants)."""
+        if document is None:
+            given = {"samples"} if self.samples != SweepSpec.samples else set()
+            counts = [p.count != SweepParameter.count for p in self.parameters]
+        else:
+            given = set(document)
+            raw = document.get("parameters")
+            raw = raw if isinstance(raw, list) else []
+            items = [item.value if isinstance(item, Tagged) else item for item in raw]
+            counts = [isinstance(item, Mapping) and "count" in item for item in items]
+        if self.mode == "grid" and "samples" in given:
+            raise SweepSpecError(
+                f"samples: {self.samples} applies to mode: random only, not to mode: grid, "
+                "which runs every grid point (it would be ignored; add mode: random to draw "
+                "samples)"
+            )
+        if self.mode == "random":
+            for i, written in enumerate(counts):
+                if written:
+                    raise SweepSpecError(
+                        f"parameters[{i}].count: {self.parameters[i].count} applies to mode: "
+                        "grid only, not to mode: random, which draws samples uniformly over "
+                        "the range (it would be ignored; set samples instead)"
+                    )
+
+    def _check_set_and_varied(self) -> None:
+        """A path fixed by ``set`` and also varied (or one inside the other, as
+        check_parameters compares two varied paths): the varied assignment is applied
+        after the fixed one, so the fixed value would silently never run."""
+        for i, assignment in enumerate(self.set):
+            fixed = assignment.partition("=")[0].strip()
+            for j, parameter in enumerate(self.parameters):
+                if _paths_overlap(fixed, parameter.path):
+                    raise SweepSpecError(
+                        f"set[{i}]: {fixed!r} is fixed by set and varied by parameters[{j}] "
+                        f"({parameter.path!r}) too, so the varied value would silently win; "
+                        "set it or vary it, not both"
+                    )
 
     def _check_owned_fields(self) -> None:
         """The spec's own ``seed`` / ``repeats`` set every run's ``random_seed``, and its
@@ -303,8 +375,9 @@ def load_sweep_spec(path: str | pathlib.Path) -> tuple[SweepSpec, Scenario]:
     """
     path = pathlib.Path(path)
     spec = load_typed_file(SweepSpec, path, error=SweepSpecError)
+    _, document = load_file(path, error=SweepSpecError)  # which keys are written
     try:
-        spec.validate()
+        spec.validate(document)
         scenario_path = pathlib.Path(spec.scenario)
         if scenario_path.suffix in (".yaml", ".yml") and not scenario_path.is_absolute():
             candidate = path.parent / scenario_path
@@ -373,6 +446,42 @@ def spec_tasks(spec: SweepSpec, scenario: Scenario) -> list[RunTask]:
     ]
 
 
+def _plant(scenario: Scenario) -> str:
+    return "cell" if scenario.environment.has_geometry else "reduced"
+
+
+def estimate_sweep_seconds(spec: SweepSpec, scenario: Scenario) -> float:
+    """The estimated wall time of the sweep's runs on one core [s], from its sizes and the
+    base scenario: tasks (variants x repeats) x SECONDS_PER_TASK + runs (tasks x
+    controllers) x control steps per run (the spec's duration, else the scenario's, at its
+    control period) x bounds.SECONDS_PER_STEP. A parameter that varies the duration or the
+    period is not looked at: it is an estimate, to warn before a long sweep starts."""
+    variants, _ = spec.variant_count()
+    tasks = variants * spec.repeats
+    duration = spec.duration or scenario.duration
+    steps = control_steps(duration, scenario.environment.control_period)
+    runs = tasks * len(scenario.controllers)
+    return tasks * SECONDS_PER_TASK + runs * steps * SECONDS_PER_STEP[_plant(scenario)]
+
+
+def sweep_cost_note(spec: SweepSpec, scenario: Scenario) -> str | None:
+    """A line on a sweep whose estimated wall time (:func:`estimate_sweep_seconds`) exceeds
+    bounds.LONG_RUN_NOTE_SECONDS, else None (``bounds.long_run_note`` for a sweep)."""
+    seconds = estimate_sweep_seconds(spec, scenario)
+    if not seconds > LONG_RUN_NOTE_SECONDS:
+        return None
+    variants, _ = spec.variant_count()
+    controllers = len(scenario.controllers)
+    runs = variants * spec.repeats * controllers
+    duration = spec.duration or scenario.duration
+    return (
+        f"a long sweep: {variants} variant(s) x {spec.repeats} repeat(s) x {controllers} "
+        f"controller(s) = {runs} runs of {duration:g} s, about {_duration_text(seconds)} on "
+        f"one core (estimated; more than {_duration_text(LONG_RUN_NOTE_SECONDS)}); Ctrl-C "
+        "stops it, writing nothing"
+    )
+
+
 def check_variants(spec: SweepSpec, scenario: Scenario) -> float:
     """Bounds the sweep and validates every variant before anything runs; returns its
     control steps in all. The run count (variants x repeats x controllers) is checked from
@@ -396,8 +505,7 @@ def check_variants(spec: SweepSpec, scenario: Scenario) -> float:
             raise SweepSpecError(f"variant {variant.index} ({values}): {e}") from None
         per_run = control_steps(built.duration, built.environment.control_period)
         steps += per_run * spec.repeats * len(built.controllers)
-    plant = "cell" if scenario.environment.has_geometry else "reduced"
-    return check_total_steps(steps, runs, plant=plant, what="sweep")
+    return check_total_steps(steps, runs, plant=_plant(scenario), what="sweep")
 
 
 #: Metric columns of sweep.csv after the parameters and the controller.
@@ -427,14 +535,27 @@ def result_row(result: RunResult, weights: CostWeights) -> dict:
     return row
 
 
+def _print_note(text: str) -> None:
+    print(f"avic-drake: note: {text}", file=sys.stderr, flush=True)
+
+
 def run_sweep_spec(
     spec: SweepSpec,
     scenario: Scenario,
     *,
     executor: Executor | None = None,
     progress: bool = False,
+    note: Callable[[str], None] | None = _print_note,
 ) -> list[dict]:
-    """Every task of the spec through ``executor`` (default serial); one row per result."""
+    """Every task of the spec through ``executor`` (default serial); one row per result.
+
+    ``note`` gets :func:`sweep_cost_note` of a long sweep before the first run (default: an
+    ``avic-drake: note:`` line on stderr, as ``run`` notes a long run; None: no note). It
+    comes here, after the load's checks and the CLI's output-folder and fan-out checks, so
+    that a refused sweep is still one error line."""
+    long_sweep = sweep_cost_note(spec, scenario) if note is not None else None
+    if long_sweep:
+        note(long_sweep)
     executor = executor or SerialExecutor()
     results = executor.map(spec_tasks(spec, scenario), progress=progress, description="sweep")
     weights = spec.cost_weights()

@@ -154,8 +154,14 @@ class _StrictLoader(yaml.SafeLoader):
 
     def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict:
         seen: dict[object, int] = {}
+        merge: int | None = None
         for key_node, _ in node.value:
             if key_node.tag == "tag:yaml.org,2002:merge":
+                # Two merge keys: the last one won silently (a fresh audit).
+                line = key_node.start_mark.line + 1
+                if merge is not None:
+                    raise _DuplicateKeyError("<<", merge, line)
+                merge = line
                 continue
             key = self.construct_object(key_node, deep=True)
             try:
@@ -207,6 +213,27 @@ def _construct_float(loader: yaml.SafeLoader, node: yaml.ScalarNode) -> object:
 
 
 _StrictLoader.add_constructor("tag:yaml.org,2002:float", _construct_float)
+
+#: YAML 1.1 integers that a reader takes for something else: base 60 (``1:30`` is 90) and a
+#: leading zero (``010`` is octal 8). A fresh audit found both loaded without a word.
+_AMBIGUOUS_INT = re.compile(r"[-+]?(?:[0-9][0-9_]*(?::[0-5]?[0-9])+|0[0-7_]+)")
+
+
+def _construct_int(loader: yaml.SafeLoader, node: yaml.ScalarNode) -> object:
+    text = loader.construct_scalar(node)
+    if _AMBIGUOUS_INT.fullmatch(text):
+        value = yaml.SafeLoader.construct_yaml_int(loader, node)
+        raise yaml.constructor.ConstructorError(
+            None,
+            None,
+            f"{text!r} is a YAML 1.1 {'base-60' if ':' in text else 'octal'} integer "
+            f"({value}); write the number in decimal, or quote it for a string",
+            node.start_mark,
+        )
+    return yaml.SafeLoader.construct_yaml_int(loader, node)
+
+
+_StrictLoader.add_constructor("tag:yaml.org,2002:int", _construct_int)
 
 
 #: Deepest nesting of mappings and lists a document may have. The deepest built-in file

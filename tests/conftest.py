@@ -6,9 +6,22 @@ import os
 # test processes (pytest-xdist) and the commands they start do not oversubscribe the CPUs.
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
+import signal  # noqa: E402
+
 import pytest  # noqa: E402
 
-from avic_drake.metrics import SegmentMetrics
+from avic_drake.metrics import SegmentMetrics  # noqa: E402
+
+
+def pytest_configure(config) -> None:
+    """The default dispositions of the signals the command turns into exit codes. A suite
+    started under ``nohup`` or as a background job of a non-interactive shell inherits
+    SIGHUP and SIGINT ignored (SIG_IGN survives exec), and the command keeps an ignored
+    signal ignored by design (``deferred_signals``): the signal tests and their child
+    processes then saw exit 0. Runs in the main process and in every xdist worker."""
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    for signum in (signal.SIGTERM, signal.SIGHUP):
+        signal.signal(signum, signal.SIG_DFL)
 
 
 @pytest.fixture

@@ -177,6 +177,10 @@ def test_ctrl_c_while_drake_is_imported_is_one_line_and_exit_130(tmp_path) -> No
         text=True,
         # The avic_drake this test imported (the checkout, or CI's installed package).
         env=os.environ | {"PYTHONPATH": str(pathlib.Path(cli.__file__).parent.parent)},
+        # A SIGINT ignored by the parent (SIG_IGN is inherited across exec) stays ignored in
+        # the child by design (nohup; deferred_signals): once in a full suite the child ran
+        # to exit 0 with an empty stderr. Start it with the default disposition.
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
     maps = pathlib.Path(f"/proc/{process.pid}/maps")
     deadline = time.monotonic() + 30.0
@@ -184,7 +188,7 @@ def test_ctrl_c_while_drake_is_imported_is_one_line_and_exit_130(tmp_path) -> No
         time.sleep(0.005)  # until the first pydrake library is loaded: mid-import
     process.send_signal(signal.SIGINT)
     out, err = process.communicate(timeout=60)
-    assert process.returncode == 130, err
+    assert process.returncode == 130, (err, out[-300:])
     lines = err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("avic-drake: interrupted at t = "), lines
     assert lines[0].endswith("nothing written")

@@ -114,3 +114,64 @@ def test_a_folder_with_a_users_comparison_csv_is_not_replaced(tmp_path, capsys) 
     (out / "comparison.md").write_text("notes\n")
     refused(capsys, ["compare", "--output", out], "comparison.csv is not one", "'scenario'")
     assert (out / "comparison.csv").read_text() == "my,precious,lab,data\n1,2,3,4\n"
+
+
+@pytest.mark.parametrize(
+    ("text", "needles"),
+    [
+        ("random_seed: 010\n", ("'010' is a YAML 1.1 octal integer (8)",)),
+        ("duration: 1:30\n", ("'1:30' is a YAML 1.1 base-60 integer (90)",)),
+        (
+            "sensor: {<<: {noise_std: 0.5}, <<: {noise_std: 0.1}}\n",
+            ("the key '<<' appears twice",),
+        ),
+    ],
+)
+def test_yaml_1_1_surprises_are_refused_not_read(tmp_path, capsys, text, needles) -> None:
+    """Loaded silently before: 010 as 8, 1:30 as 90 s, and the last of two merge keys."""
+    path = tmp_path / "s.yaml"
+    path.write_text(text)
+    refused(capsys, ["check", path], "line 1", *needles)
+
+
+def test_plain_and_quoted_numbers_still_load() -> None:
+    assert parse("a: 0\nb: 10\nc: -7\nd: 0x10\ne: '010'\nf: 1.5\n", "x") == {
+        "a": 0,
+        "b": 10,
+        "c": -7,
+        "d": 16,
+        "e": "010",
+        "f": 1.5,
+    }
+
+
+def test_a_folder_with_a_users_sweep_csv_is_not_replaced(tmp_path, capsys) -> None:
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "sweep.csv").write_text("my,precious,lab,data\n")
+    spec = tmp_path / "spec.yaml"
+    spec.write_text(
+        "scenario: paper_6_1\nduration: 0.05\nparameters:\n"
+        "  - {path: sensor.noise_std, values: [0.0, 0.1]}\n"
+    )
+    refused(capsys, ["sweep", spec, "--output", out], "sweep.csv is not one", "'seed'")
+    assert (out / "sweep.csv").read_text() == "my,precious,lab,data\n"
+    # ... while a sweep's own folder is replaced by the next sweep.
+    fresh = tmp_path / "sweep"
+    assert cli.main(["sweep", str(spec), "--output", str(fresh), "--workers", "1"]) == 0
+    assert cli.main(["sweep", str(spec), "--output", str(fresh), "--workers", "1"]) == 0
+
+
+def test_a_sweep_of_one_millisecond_runs_completes(tmp_path) -> None:
+    """A 1 ms segment has no steady window (steady_state_error None): summarize_run raised
+    TypeError and then ValueError (min of an empty window) after the runs. Its cost is now
+    nan, not measured, and never the best."""
+    spec = tmp_path / "spec.yaml"
+    spec.write_text(
+        "scenario: paper_6_1\nduration: 0.001\nparameters:\n"
+        "  - {path: sensor.noise_std, values: [0.0, 0.3]}\n"
+    )
+    out = tmp_path / "out"
+    assert cli.main(["sweep", str(spec), "--output", str(out), "--workers", "1"]) == 0
+    rows = (out / "sweep.csv").read_text().splitlines()
+    assert len(rows) == 1 + 2 * 2 and all(",nan," in row for row in rows[1:])

@@ -60,7 +60,8 @@ class InnerLoopParams:
     damping_scale: float = 1.0
     # Fraction of the SDF joint velocity limits differential IK may command; in (0, 1].
     joint_velocity_fraction: float = 0.5
-    # Margin kept from the SDF joint position limits by differential IK and IK [rad]; >= 0.
+    # Margin kept from the SDF joint position limits by differential IK and IK [rad]; >= 0
+    # and less than half the narrowest joint range of the robots (checked with the models).
     joint_limit_margin: float = 0.02
 
     def validate(self, prefix: str = "inner_loop") -> None:
@@ -396,6 +397,12 @@ class TrimmingCell:
                 f"path), got {self.directives!r}"
             )
         # Imported here: pydrake's parser, which the config's types do not need.
-        from avic_drake.cell.models import CheckCellModels
+        from avic_drake.cell.models import CheckCellModels, CheckJointLimitMargin
 
         CheckCellModels(self.directives, f"{prefix}.directives")
+        # Bounded by the robots' joint ranges, known once the models load.
+        CheckJointLimitMargin(
+            self.directives,
+            self.inner_loop.joint_limit_margin,
+            f"{prefix}.inner_loop.joint_limit_margin",
+        )

@@ -27,10 +27,11 @@ from pydrake.multibody.parsing import (
     ProcessModelDirectives,
 )
 from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import JointIndex
 
 from avic_drake.cell.names import CELL_DIRECTIVES_URL, PACKAGE_NAME, ROBOTS, WORKPIECE
 from avic_drake.errors import ConfigError
-from avic_drake.yaml_strict import check_input_file
+from avic_drake.yaml_strict import Tagged, check_input_file, parse, read_text
 
 #: The models folder of the installed package (``models/`` of the source tree).
 MODELS_DIR: pathlib.Path = pathlib.Path(str(importlib.resources.files("avic_drake") / "models"))
@@ -38,6 +39,20 @@ MODELS_DIR: pathlib.Path = pathlib.Path(str(importlib.resources.files("avic_drak
 
 class ModelError(ConfigError):
     """A model file (SDFormat, directives or package) could not be found or parsed."""
+
+
+#: Largest magnitude of any coordinate of a directive's translation (a weld's X_PC, a
+#: frame's X_PF, a default free-body pose) [m]. The cell is about 2.5 m across (robot bases
+#: at |y| <= 1.25 m, reach about 1 m): a robot welded 10 m away reaches nothing, while a
+#: weld at 1e300 m overflowed numpy in IK and was reported as unreachable (an audit).
+MAX_DIRECTIVE_TRANSLATION = 10.0
+
+#: Drake's random-distribution tags (drake/common/schema/stochastic.h, rotation.h). Drake's
+#: directive loader aborts the process (a failed DRAKE_DEMAND, no exception) on one in a
+#: weld's X_PC, so they are refused before it reads the file; the cell's poses are fixed.
+_DISTRIBUTION_TAGS = frozenset(
+    {"Gaussian", "GaussianVector", "Uniform", "UniformDiscrete", "UniformVector"}
+)
 
 
 def _FirstLine(err: BaseException) -> str:
@@ -97,12 +112,15 @@ def _CheckedDirectives(
     file they add checked (:func:`_CheckFile`) before Drake opens it."""
     path = _ResolveFile(parser, url_or_path)
     _CheckFile(path, url_or_path, "model directives file")
+    document = parse(read_text(path, error=ModelError), str(path), error=ModelError)
+    _CheckNoDistributions(document, path)
     try:
         directives = LoadModelDirectives(str(path))
     except (RuntimeError, ValueError, OSError) as err:
         raise _ModelErrorOf(err, path) from None
     seen = seen | {path.resolve()}
-    for directive in directives.directives:
+    for index, directive in enumerate(directives.directives):
+        _CheckDirectiveValues(directive, f"{path}: {_DirectiveName(directive, index)}")
         try:
             if directive.add_model:
                 url = directive.add_model.file
@@ -118,6 +136,125 @@ def _CheckedDirectives(
                 raise
             raise ModelError(f"{path}: {err}") from None
     return directives
+
+
+def _CheckNoDistributions(document: object, path: pathlib.Path) -> None:
+    """ModelError naming the key path of the first random-distribution tag in a parsed
+    directives file (see _DISTRIBUTION_TAGS)."""
+    stack = [(document, "")]
+    while stack:
+        node, where = stack.pop()
+        if isinstance(node, Tagged):
+            if node.tag in _DISTRIBUTION_TAGS:
+                raise ModelError(
+                    f"{path}: {where or 'the document'}: !{node.tag} is a random distribution; the "
+                    "cell's model directives must give fixed poses and positions"
+                )
+            stack.append((node.value, where))
+        elif isinstance(node, dict):
+            stack.extend((v, f"{where}.{k}" if where else str(k)) for k, v in node.items())
+        elif isinstance(node, list):
+            stack.extend((v, f"{where}[{i}]") for i, v in enumerate(node))
+
+
+def _DirectiveName(directive, index: int) -> str:
+    """``directives[i]`` and what the directive adds, for messages."""
+    if directive.add_weld:
+        weld = directive.add_weld
+        return f"directives[{index}] (add_weld {weld.parent} -> {weld.child})"
+    if directive.add_frame:
+        return f"directives[{index}] (add_frame {directive.add_frame.name})"
+    if directive.add_model:
+        return f"directives[{index}] (add_model {directive.add_model.name})"
+    return f"directives[{index}]"
+
+
+def _Numbers(value: object) -> np.ndarray:
+    """The float array of a schema value (a number, an array, or a Deterministic one)."""
+    return np.atleast_1d(np.asarray(getattr(value, "value", value), dtype=float))
+
+
+def _Text(values: np.ndarray) -> str:
+    return str([float(v) for v in values]) if values.size > 1 else str(float(values[0]))
+
+
+def _CheckTransform(transform, where: str) -> None:
+    """ModelError unless the schema Transform is fixed, its translation finite and within
+    MAX_DIRECTIVE_TRANSLATION, and its rotation finite: Drake reported a NaN as 'NaN is
+    detected during Symbolic computation.' only when the run built its plant, and a huge
+    translation as an unreachable support point (an audit)."""
+    if not transform.IsDeterministic():
+        raise ModelError(f"{where}: is a random distribution; give a fixed pose")
+    translation = _Numbers(transform.translation)
+    if not np.all(np.isfinite(translation)):
+        raise ModelError(f"{where}.translation must be finite [m], got {_Text(translation)}")
+    if np.max(np.abs(translation)) > MAX_DIRECTIVE_TRANSLATION:
+        raise ModelError(
+            f"{where}.translation must be within +-{MAX_DIRECTIVE_TRANSLATION:g} m in each "
+            f"coordinate (the cell is about 2.5 m across), got {_Text(translation)}"
+        )
+    rotation = transform.rotation.value
+    kind = type(rotation).__name__
+    if kind == "Rpy":
+        deg = _Numbers(rotation.deg)
+        if not np.all(np.isfinite(deg)):
+            raise ModelError(f"{where}.rotation (!Rpy deg) must be finite [deg], got {_Text(deg)}")
+    elif kind == "AngleAxis":
+        angle, axis = _Numbers(rotation.angle_deg), _Numbers(rotation.axis)
+        if not np.all(np.isfinite(angle)):
+            raise ModelError(
+                f"{where}.rotation (!AngleAxis angle_deg) must be finite [deg], got {_Text(angle)}"
+            )
+        if not (np.all(np.isfinite(axis)) and np.linalg.norm(axis) > 0):
+            raise ModelError(
+                f"{where}.rotation (!AngleAxis axis) must be a finite, nonzero vector, got "
+                f"{_Text(axis)}"
+            )
+
+
+def _CheckDirectiveValues(directive, where: str) -> None:
+    """ModelError naming the directive (``where``), the field and the value of the first
+    pose or joint position that is not finite or out of bounds (see _CheckTransform)."""
+    if directive.add_weld and directive.add_weld.X_PC is not None:
+        _CheckTransform(directive.add_weld.X_PC, f"{where}: X_PC")
+    if directive.add_frame:
+        _CheckTransform(directive.add_frame.X_PF, f"{where}: X_PF")
+    if directive.add_model:
+        model = directive.add_model
+        for joint, positions in model.default_joint_positions.items():
+            values = _Numbers(positions)
+            if not np.all(np.isfinite(values)):
+                raise ModelError(
+                    f"{where}: default_joint_positions.{joint} must be finite, got {_Text(values)}"
+                )
+        for body, pose in model.default_free_body_pose.items():
+            _CheckTransform(pose, f"{where}: default_free_body_pose.{body}")
+
+
+def CheckJointLimitMargin(directives_file: str, margin: float, field: str) -> None:
+    """ModelError unless ``margin`` [rad or m] (InnerLoopParams.joint_limit_margin) is less
+    than half of every robot joint's position range: differential IK and IK keep the margin
+    from both limits, so a larger one leaves a joint no range at all, which was reported as
+    the trim path being unreachable (an audit)."""
+    narrowest = None
+    for robot in ROBOTS:
+        plant = MakeRobotControlPlant(str(directives_file), robot, RigidTransform())
+        lower, upper = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
+        for index in range(plant.num_joints()):
+            joint = plant.get_joint(JointIndex(index))
+            if joint.num_positions() != 1:
+                continue
+            low, high = lower[joint.position_start()], upper[joint.position_start()]
+            if np.isfinite(low) and np.isfinite(high):
+                half = (high - low) / 2
+                if narrowest is None or half < narrowest[0]:
+                    narrowest = (half, robot, joint.name(), low, high)
+    if narrowest is not None and not margin < narrowest[0]:
+        half, robot, joint, low, high = narrowest
+        raise ModelError(
+            f"{field} = {margin:g} rad leaves no position range to {robot}'s {joint} (limits "
+            f"[{low:.4g}, {high:.4g}]): it must be less than half its range, {half:.4g}"
+        )
 
 
 def LoadCellModels(

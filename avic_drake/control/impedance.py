@@ -16,8 +16,8 @@ m s² + b s - k_e has a root in the right half-plane for every k_e > 0.
 
 import dataclasses
 
-from avic_drake.control import _array as xp
 from avic_drake.bounds import IMPEDANCE_WHY, MAX_IMPEDANCE
+from avic_drake.control import _array as xp
 from avic_drake.control._array import Real
 from avic_drake.control.errors import ControllerConfigError
 from avic_drake.validation import Rule, check_fields
