@@ -44,3 +44,14 @@ def make_segment():
         return SegmentMetrics(**{**values, **changes})
 
     return make
+
+
+@pytest.fixture
+def no_runs(monkeypatch):
+    """Fails the test if any run starts (Executor.map): bad input must be refused first."""
+    from avic_drake import executor
+
+    def refuse(self, tasks, *args, **kwargs):
+        raise AssertionError(f"{len(list(tasks))} tasks ran: the input should have been refused")
+
+    monkeypatch.setattr(executor.Executor, "map", refuse)

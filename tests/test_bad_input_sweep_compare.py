@@ -40,14 +40,6 @@ scenarios:
 """
 
 
-@pytest.fixture
-def no_runs(monkeypatch):
-    def refuse(self, tasks, *args, **kwargs):
-        raise AssertionError(f"{len(list(tasks))} tasks ran: the input should have been refused")
-
-    monkeypatch.setattr(executor.Executor, "map", refuse)
-
-
 def _write(tmp_path: pathlib.Path, name: str, text: str | bytes) -> pathlib.Path:
     path = tmp_path / name
     if isinstance(text, bytes):

@@ -10,7 +10,7 @@ import pathlib
 import pytest
 from cli_helpers import refused as _refused
 
-from avic_drake import comparison, executor
+from avic_drake import comparison
 from avic_drake.comparison import MatrixError, _tasks, load_gains, load_matrix
 from avic_drake.tasks import task_scenario
 
@@ -29,14 +29,6 @@ scenarios:
   - {name: a, set: ['SET']}
   - {name: b, set: ['sensor.noise_std=0.01']}
 """
-
-
-@pytest.fixture
-def no_runs(monkeypatch):
-    def refuse(self, tasks, *args, **kwargs):
-        raise AssertionError(f"{len(list(tasks))} tasks ran: the input should have been refused")
-
-    monkeypatch.setattr(executor.Executor, "map", refuse)
 
 
 def _matrix(tmp_path: pathlib.Path, assignment: str, text: str = MATRIX) -> pathlib.Path:

@@ -33,14 +33,6 @@ parameters:
 """
 
 
-@pytest.fixture
-def no_runs(monkeypatch):
-    def refuse(self, tasks, *args, **kwargs):
-        raise AssertionError(f"{len(list(tasks))} tasks ran: the input should have been refused")
-
-    monkeypatch.setattr(executor.Executor, "map", refuse)
-
-
 def _spec(tmp_path: pathlib.Path, text: str) -> pathlib.Path:
     path = tmp_path / "spec.yaml"
     path.write_text(text)
