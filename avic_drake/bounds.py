@@ -109,7 +109,7 @@ class RunCost:
     def describe(self) -> str:
         return (
             f"{self.steps:.3g} control steps x {self.controllers} controller(s), about "
-            f"{_duration_text(self.wall_time)} and {_bytes_text(self.log_bytes)} of log "
+            f"{duration_text(self.wall_time)} and {_bytes_text(self.log_bytes)} of log "
             "per controller"
         )
 
@@ -120,11 +120,11 @@ def long_run_note(cost: RunCost) -> str | None:
         return None
     return (
         f"a long run: {cost.describe()} (estimated; more than "
-        f"{_duration_text(LONG_RUN_NOTE_SECONDS)}); Ctrl-C stops it, writing nothing"
+        f"{duration_text(LONG_RUN_NOTE_SECONDS)}); Ctrl-C stops it, writing nothing"
     )
 
 
-def _duration_text(seconds: float) -> str:
+def duration_text(seconds: float) -> str:
     if seconds < 120:
         return f"{seconds:.3g} s"
     if seconds < 7200:
@@ -202,7 +202,7 @@ def check_total_steps(
     if not steps <= MAX_TOTAL_STEPS:
         raise RunCostError(
             f"the {what}'s {runs} runs take {steps:.3g} control steps in all, about "
-            f"{_duration_text(wall_time)} on one core; the limit is {MAX_TOTAL_STEPS:.3g} "
+            f"{duration_text(wall_time)} on one core; the limit is {MAX_TOTAL_STEPS:.3g} "
             f"steps per {what}: shorten the runs (duration), or shrink or split the {what}"
         )
     return steps

@@ -341,8 +341,10 @@ def compare_command(
     from avic_drake.comparison_report import COMPARISON_FOLDER, format_markdown, write_comparison
 
     given = load_gains(gains) if gains is not None else None
+    # With the gains: a scenario `set` that overrides one is refused here, before the output
+    # folder and the workers are set up (run_comparison checks it too).
     loaded, base = load_matrix(
-        matrix, tune=given is None, include_training=include_training, seed=seed
+        matrix, tune=given is None, include_training=include_training, seed=seed, gains=given
     )
     if given is not None:
         # A name or path that does not fit, before anything runs.

@@ -53,10 +53,10 @@ import numpy as np
 from avic_drake.bounds import (
     LONG_RUN_NOTE_SECONDS,
     SECONDS_PER_STEP,
-    _duration_text,
     check_total_runs,
     check_total_steps,
     control_steps,
+    duration_text,
 )
 from avic_drake.errors import ConfigError
 from avic_drake.executor import Executor, SerialExecutor
@@ -476,8 +476,8 @@ def sweep_cost_note(spec: SweepSpec, scenario: Scenario) -> str | None:
     duration = spec.duration or scenario.duration
     return (
         f"a long sweep: {variants} variant(s) x {spec.repeats} repeat(s) x {controllers} "
-        f"controller(s) = {runs} runs of {duration:g} s, about {_duration_text(seconds)} on "
-        f"one core (estimated; more than {_duration_text(LONG_RUN_NOTE_SECONDS)}); Ctrl-C "
+        f"controller(s) = {runs} runs of {duration:g} s, about {duration_text(seconds)} on "
+        f"one core (estimated; more than {duration_text(LONG_RUN_NOTE_SECONDS)}); Ctrl-C "
         "stops it, writing nothing"
     )
 
