@@ -198,7 +198,7 @@ def _result(
     environment = scenario.environment
     parameters = dict(task.parameters)
     t = columns["time"]
-    envelope = log_envelope(_SIGNALS, max(environment.desired_force.values))
+    envelope = log_envelope(_SIGNALS, environment.force_scale())
     violation = first_violation_in_log(t, np.stack([columns[n] for n in _SIGNALS]), envelope)
     if violation is not None:
         error = DivergenceError(
@@ -212,7 +212,7 @@ def _result(
         parameters=parameters,
         seed=scenario.random_seed,
         segments=run.elements[0].segments,
-        summary=summarize_run(run),
+        summary=summarize_run(run, force_scale=environment.force_scale()),
         wall_time=wall,
         digest=run_digest(columns),
         columns=columns if task.keep_columns else None,

@@ -67,13 +67,14 @@ def AddSignalLogger(
     signals: dict[str, OutputPort],
     *,
     period: float,
-    max_desired_force: float | None = None,
+    force_scale: float | None = None,
 ) -> SignalLog:
     """Multiplexes the size-1 ``signals`` into one VectorLogSink publishing every ``period``.
 
-    With ``max_desired_force`` [N] a Watchdog (avic_drake.systems.watchdog) checks the same
+    With ``force_scale`` [N] a Watchdog (avic_drake.systems.watchdog) checks the same
     row every LOG_CHECK_PERIODS periods against ``log_envelope``: every signal finite, forces
-    within max(100 f_d, 100 N), commanded positions within 10 m; it ends the run at the first
+    within max(100 force_scale, 100 N) (``watchdog.force_envelope``), commanded positions
+    within 10 m; it ends the run at the first
     failed check. ``SignalLog.watchdog`` is it; ``SignalLog.check`` then scans every logged
     sample and names the first violation.
     """
@@ -84,10 +85,10 @@ def AddSignalLogger(
     sink = builder.AddNamedSystem("signal_log", VectorLogSink(len(names), period))
     builder.Connect(mux.get_output_port(), sink.get_input_port())
     watchdog = None
-    if max_desired_force is not None:
+    if force_scale is not None:
         watchdog = builder.AddNamedSystem(
             "watchdog",
-            Watchdog([log_envelope(names, max_desired_force)], period=LOG_CHECK_PERIODS * period),
+            Watchdog([log_envelope(names, force_scale)], period=LOG_CHECK_PERIODS * period),
         )
         builder.Connect(mux.get_output_port(), watchdog.get_input_port(0))
     return SignalLog(sink, names, watchdog)

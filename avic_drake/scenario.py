@@ -201,7 +201,10 @@ class Scenario:
             return []
         force = max(self.environment.desired_force.values, default=0.0)
         rule = functools.partial(
-            seraji_prior_peak_line, desired_force=force, envelope=force_envelope(force)
+            seraji_prior_peak_line,
+            desired_force=force,
+            envelope=force_envelope(force),
+            reference_offset=self.environment.reference_offset,
         )
         return self._per_seraji(rule)
 
@@ -302,6 +305,7 @@ class Scenario:
                     stiffness=stiffness,
                     desired_force=min(forces),
                     noise_std=self.sensor.noise_std,
+                    reference_offset=self.environment.reference_offset,
                 )
                 if note is not None:
                     notes.append(note)

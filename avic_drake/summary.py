@@ -33,7 +33,7 @@ from avic_drake.metrics import STEADY_FRACTION, SegmentMetrics, segment_metrics
 
 __all__ = ["FORCE_BOUND_FACTOR", "FORCE_BOUND_OFFSET", "RunSummary", "summarize_run"]
 
-#: Bounded means max |f| <= FORCE_BOUND_FACTOR * max(f_d) + FORCE_BOUND_OFFSET [N].
+#: Bounded means max |f| <= FORCE_BOUND_FACTOR * max(f_d, force scale) + FORCE_BOUND_OFFSET [N].
 FORCE_BOUND_FACTOR = 20.0
 FORCE_BOUND_OFFSET = 10.0
 
@@ -63,11 +63,15 @@ class RunSummary:
         }
 
 
-def summarize_run(run, *, force_column: str = "contact_force") -> RunSummary:
+def summarize_run(
+    run, *, force_column: str = "contact_force", force_scale: float = 0.0
+) -> RunSummary:
     """The :class:`RunSummary` of a :class:`~avic_drake.simulation.ControllerRun`.
 
     ``force_column`` is the log column measured (per element prefix); the true
     ``contact_force`` by default, ``measured_force`` where a log has no true force.
+    ``force_scale`` [N] (``ReducedEnvironment.force_scale``: a step up of k_e multiplies a
+    settled force) raises the bound's f_d to it where it is larger.
     """
     columns = run.columns
     t = columns["time"]
@@ -130,7 +134,7 @@ def summarize_run(run, *, force_column: str = "contact_force") -> RunSummary:
             reasons.append(f"{p}contact lost in the last 20 % (chatter)")
     if not run.elements or not any(e.segments for e in run.elements):
         settling = iae = overshoot = steady = math.nan
-    bound = FORCE_BOUND_FACTOR * max_desired + FORCE_BOUND_OFFSET
+    bound = FORCE_BOUND_FACTOR * max(max_desired, force_scale) + FORCE_BOUND_OFFSET
     if not peak <= bound:
         reasons.append(f"peak force {peak:.4g} N above the bound {bound:.4g} N")
     return RunSummary(

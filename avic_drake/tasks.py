@@ -167,7 +167,7 @@ def simulate_tasks(tasks: list[RunTask]) -> list[RunResult]:
             except DivergenceError as e:
                 results.append(diverged_result(task, scenario, controller.name, parameters, e))
                 continue
-            summary = summarize_run(run)
+            summary = summarize_run(run, force_scale=scenario.environment.force_scale())
             results.append(
                 RunResult(
                     label=task.label,

@@ -125,7 +125,10 @@ def main() -> None:
             f_max = max(environment.desired_force.values)
             # IC is controller 0, AVIC controller 1 of each scenario (runs_from_scenario).
             ic, avic = (
-                summarize_run(controller_run(scenario, k, batch.run_columns(2 * i + k)))
+                summarize_run(
+                    controller_run(scenario, k, batch.run_columns(2 * i + k)),
+                    force_scale=scenario.environment.force_scale(),
+                )
                 for k in (0, 1)
             )
             iae += [ic.iae, avic.iae]

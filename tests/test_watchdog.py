@@ -122,14 +122,14 @@ def test_first_violation_in_log_names_the_first_bad_sample_across_blocks():
     )
 
 
-def _logged(source, *, max_desired_force=1.0, period=1e-3):
+def _logged(source, *, force_scale=1.0, period=1e-3):
     builder = DiagramBuilder()
     system = builder.AddSystem(source)
     log = AddSignalLogger(
         builder,
         {"measured_force": system.get_output_port()},
         period=period,
-        max_desired_force=max_desired_force,
+        force_scale=force_scale,
     )
     return builder.Build(), log
 
@@ -143,7 +143,7 @@ def test_the_log_watchdog_stops_within_its_check_period_and_names_the_first_samp
     ramp = builder.AddSystem(Integrator(1))
     builder.Connect(rate.get_output_port(), ramp.get_input_port())
     log = AddSignalLogger(
-        builder, {"measured_force": ramp.get_output_port()}, period=1e-3, max_desired_force=1.0
+        builder, {"measured_force": ramp.get_output_port()}, period=1e-3, force_scale=1.0
     )
     simulator = Simulator(builder.Build())
     simulator.AdvanceTo(3.0)

@@ -196,9 +196,7 @@ def MakeTrimmingCell(
     demux = builder.AddNamedSystem("cutting_force_components", Demultiplexer(3))
     builder.Connect(milling_force.GetOutputPort("cutting_force"), demux.get_input_port())
     ordered["cutting_force_normal"] = demux.get_output_port(1)
-    log = AddSignalLogger(
-        builder, ordered, period=period, max_desired_force=cell.supervisor.hold_force
-    )
+    log = AddSignalLogger(builder, ordered, period=period, force_scale=cell.force_scale())
 
     if meshcat is not None:
         from avic_drake.visualization import AddCellVisualization

@@ -194,6 +194,11 @@ class TrimmingCell:
         """The cell has a scene to show in Meshcat."""
         return True
 
+    def force_scale(self) -> float:
+        """The largest force [N] a settled support meets: the supervisor's hold force (the
+        watchdog's envelope and summary.py's bound are multiples of it)."""
+        return float(self.supervisor.hold_force)
+
     def segment_times(self, duration: float) -> list[float]:
         """No schedule segments: a cell run's segments are the holds its elements report."""
         return []

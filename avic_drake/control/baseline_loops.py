@@ -225,13 +225,21 @@ def seraji_memory_line(
 
 
 def seraji_prior_force(
-    config: SerajiIndirectAdaptive, *, stiffness: float, desired_force: float
+    config: SerajiIndirectAdaptive,
+    *,
+    stiffness: float,
+    desired_force: float,
+    reference_offset: float = 0.0,
 ) -> float:
     """The force [N] Seraji's impedance settles at before its estimator starts, on a surface
-    at rest at the given reference: m_d ë + b_d ė + k_d (x - x_r) = f_d - k_e (x - x_e) with
-    x_r = x_e + f_d / k̂_e(prior) holds f = k_e f_d (1 + k_d / k̂_0) / (k_d + k_e)."""
+    at rest given to it at x_e + δ (``reference_offset``, the reduced plant's): m_d ë +
+    b_d ė + k_d (x - x_r) = f_d - k_e (x - x_e) with x_r = x_e + δ + f_d / k̂_e(prior) holds
+    f = k_e max(f_d (1 + k_d / k̂_0) + k_d δ, 0) / (k_d + k_e) (0: it settles in free space
+    short of the surface). A surface given 20 mm too deep made 731 N where δ = 0 predicted
+    34.9 N (an audit: f_d 1 N, k_d 6.6e5, k_e 3.7e4 N/m)."""
     k_d, k_0 = config.impedance.stiffness, config.initial_stiffness
-    return stiffness * desired_force * (1.0 + k_d / k_0) / (k_d + stiffness)
+    press = desired_force * (1.0 + k_d / k_0) + k_d * reference_offset
+    return stiffness * max(press, 0.0) / (k_d + stiffness)
 
 
 def seraji_latency_note(
@@ -254,13 +262,24 @@ def seraji_latency_note(
     )
 
 
-def _prior_peak(config: SerajiIndirectAdaptive, *, stiffness: float, desired_force: float):
+def _prior_peak(
+    config: SerajiIndirectAdaptive,
+    *,
+    stiffness: float,
+    desired_force: float,
+    reference_offset: float = 0.0,
+):
     """:func:`seraji_prior_force` times 1 plus the step overshoot exp(-π ζ / sqrt(1 - ζ²))
     of m_d s² + b_d s + (k_d + k_e): the first press's peak [N]."""
     imp = config.impedance
     zeta = imp.damping / (2.0 * math.sqrt((imp.stiffness + stiffness) * imp.mass))
     overshoot = math.exp(-math.pi * zeta / math.sqrt(1.0 - zeta**2)) if zeta < 1.0 else 0.0
-    force = seraji_prior_force(config, stiffness=stiffness, desired_force=desired_force)
+    force = seraji_prior_force(
+        config,
+        stiffness=stiffness,
+        desired_force=desired_force,
+        reference_offset=reference_offset,
+    )
     return force * (1.0 + overshoot)
 
 
@@ -273,6 +292,7 @@ def seraji_prior_peak_line(
     stiffness: float,
     desired_force: float,
     envelope: float,
+    reference_offset: float = 0.0,
 ) -> str | None:
     """One line (a refusal) when Seraji's first press from its prior leaves the run's force
     ``envelope`` before the sensor can report it: its servo outruns the loop dead time
@@ -284,13 +304,19 @@ def seraji_prior_peak_line(
     natural, dead_time = _servo(config, period, delay, lag_time_constant, stiffness)
     if natural * dead_time < SERAJI_SERVO_LIMIT or not desired_force > 0:
         return None
-    peak = _prior_peak(config, stiffness=stiffness, desired_force=desired_force)
+    peak = _prior_peak(
+        config,
+        stiffness=stiffness,
+        desired_force=desired_force,
+        reference_offset=reference_offset,
+    )
     if not peak > envelope:
         return None
     return (
         f"{config.name}: first press from the prior k_e = {config.initial_stiffness:g} N/m "
         f"peaks at about {peak:.4g} N on k_e = {stiffness:.6g} N/m for f_d = "
-        f"{desired_force:g} N, above the run's force envelope {envelope:g} N, and ends before "
+        f"{desired_force:g} N{_offset_text(reference_offset)}, above the run's force "
+        f"envelope {envelope:g} N, and ends before "
         f"the sensor reports it (omega_n T_d = {natural * dead_time:.3g} >= "
         f"{SERAJI_SERVO_LIMIT:g}): the run would diverge; raise initial_stiffness or "
         "impedance.damping, or lower impedance.stiffness"
@@ -303,6 +329,7 @@ def seraji_prior_note(
     stiffness: float,
     desired_force: float,
     noise_std: float = 0.0,
+    reference_offset: float = 0.0,
 ) -> str | None:
     """A note when even the first press's peak, :func:`seraji_prior_force` times 1 plus the
     step overshoot exp(-π ζ / sqrt(1 - ζ²)) of m_d s² + b_d s + (k_d + k_e), plus 3 σ of
@@ -310,18 +337,29 @@ def seraji_prior_note(
     smallest f_d > 0 a scenario runs: the estimator, which only updates above it, never
     starts, and the force stays there (an audit: 0.026 N for f_d = 4.35 N on 51.6 N/m with
     k̂_0 = 10260 N/m, for the whole 4 s); None otherwise."""
-    force = seraji_prior_force(config, stiffness=stiffness, desired_force=desired_force)
-    peak = _prior_peak(config, stiffness=stiffness, desired_force=desired_force)
+    press = dict(
+        stiffness=stiffness, desired_force=desired_force, reference_offset=reference_offset
+    )
+    force = seraji_prior_force(config, **press)
+    peak = _prior_peak(config, **press)
     if peak + 3.0 * noise_std > config.contact_threshold:
         return None
     return (
         f"{config.name}: on k_e = {stiffness:.4g} N/m its prior k_e = "
         f"{config.initial_stiffness:g} N/m holds the force at {force:.3g} N for f_d = "
-        f"{desired_force:g} N, at or below its contact_threshold {config.contact_threshold:g} "
+        f"{desired_force:g} N{_offset_text(reference_offset)}, at or below its "
+        f"contact_threshold {config.contact_threshold:g} "
         "N: the RLS, which updates only above it, never starts and the force stays there "
         "(lower initial_stiffness or contact_threshold; the surface at rest at its given "
         "position)"
     )
+
+
+def _offset_text(reference_offset: float) -> str:
+    """The surface error a Seraji prior line names: '' at 0."""
+    if reference_offset == 0:
+        return ""
+    return f" with the surface given {1e3 * reference_offset:+.4g} mm off (reference_offset)"
 
 
 def duan_loops(config: DuanAdaptiveImpedance, period: float) -> list[ModeLoop]:

@@ -150,6 +150,15 @@ class ReducedEnvironment:
         """None: the reduced plant has no cutting-force ripple."""
         return []
 
+    def force_scale(self) -> float:
+        """The largest force [N] a settled loop meets: the largest f_d, times the largest
+        step up of k_e (at a fixed penetration a step k_1 -> k_2 multiplies the force by
+        k_2 / k_1 at once). The watchdog's envelope and summary.py's bound are multiples of
+        it: a 100x step (50 -> 5000 N/m) on a settled 5 N was "diverged" at 500 N."""
+        values = self.stiffness.values
+        steps = [after / before for before, after in zip(values[:-1], values[1:], strict=True)]
+        return max(self.desired_force.values) * max([1.0, *steps])
+
     def stability_stiffnesses(
         self, duration: float | None = None
     ) -> tuple[tuple[float, float] | None, list[float]]:
@@ -317,7 +326,7 @@ def MakeReducedSimulation(
             "surface_position": surface,
         },
         period=period,
-        max_desired_force=max(environment.desired_force.values),
+        force_scale=environment.force_scale(),
     )
     diagram = builder.Build()
     diagram.set_name(f"reduced_{controller.name}")

@@ -31,7 +31,8 @@ from pydrake.systems.framework import Context, DiscreteValues, EventStatus, Leaf
 
 from avic_drake.errors import DivergenceError
 
-#: A force beyond this multiple of the largest commanded force f_d is a divergence.
+#: A force beyond this multiple of the run's force scale (the largest f_d, times the
+#: largest step up of k_e: :func:`force_envelope`) is a divergence.
 FORCE_ENVELOPE_FACTOR = 100.0
 #: Floor of the force envelope [N] (f_d may be 0 for a whole run).
 FORCE_ENVELOPE_FLOOR = 100.0
@@ -44,16 +45,18 @@ LOG_CHECK_PERIODS = 10
 _SCAN_BLOCK = 65536
 
 
-def force_envelope(max_desired_force: float) -> float:
-    """|f| bound of a run [N]: max(100 x the largest f_d, 100 N)."""
-    return max(FORCE_ENVELOPE_FACTOR * max_desired_force, FORCE_ENVELOPE_FLOOR)
+def force_envelope(force_scale: float) -> float:
+    """|f| bound of a run [N]: max(100 x ``force_scale``, 100 N). The scale is the largest
+    force a settled loop meets: the largest f_d (the cell's hold force), times the largest
+    step up of k_e on the reduced plant (``ReducedEnvironment.force_scale``)."""
+    return max(FORCE_ENVELOPE_FACTOR * force_scale, FORCE_ENVELOPE_FLOOR)
 
 
-def log_envelope(names: Sequence[str], max_desired_force: float) -> Envelope:
+def log_envelope(names: Sequence[str], force_scale: float) -> Envelope:
     """The envelope of a multiplexed log row: forces (``*measured_force``, ``*contact_force``)
     within :func:`force_envelope`, ``*commanded_position`` within POSITION_ENVELOPE, every
     signal finite."""
-    force = force_envelope(max_desired_force)
+    force = force_envelope(force_scale)
 
     def limit(name: str) -> float:
         if name.endswith(("measured_force", "contact_force")):
@@ -97,14 +100,14 @@ class Envelope:
         return np.minimum(np.asarray(bound, dtype=float), np.finfo(float).max)
 
 
-def default_envelopes(max_desired_force: float) -> list[Envelope]:
+def default_envelopes(force_scale: float) -> list[Envelope]:
     """The envelope of a force-control run.
 
-    - ``measured_force``, ``contact_force``: |f| <= max(100 max f_d, 100 N);
+    - ``measured_force``, ``contact_force``: |f| <= max(100 force_scale, 100 N);
     - ``position_error`` (commanded minus reference position): |e_x| <= 10 m;
     - ``damping``: finite.
     """
-    force = force_envelope(max_desired_force)
+    force = force_envelope(force_scale)
     return [
         Envelope("measured_force", limit=force, unit="N"),
         Envelope("contact_force", limit=force, unit="N"),
