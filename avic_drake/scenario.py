@@ -41,7 +41,7 @@ from avic_drake.control.sampled_stability import (
     StabilityMargin,
     analyze_controller,
     check_margins,
-    settling_notes,
+    settling_lines,
     stiffness_grid,
 )
 from avic_drake.control.seraji import SerajiIndirectAdaptive
@@ -191,6 +191,7 @@ class Scenario:
         leaves the run's force envelope before the sensor reports it
         (``baseline_loops.seraji_prior_peak_line``). ``validate`` raises the first."""
         lines = [line for refused, line in self._per_seraji(seraji_memory_line) if refused]
+        lines += [line for refused, line in self._settling_lines() if refused]
         return lines + self._seraji_prior_peak_lines()
 
     def _seraji_prior_peak_lines(self) -> list[str]:
@@ -313,26 +314,52 @@ class Scenario:
 
     @_quiet_arithmetic
     def settling_notes(self) -> list[str]:
-        """``sampled_stability.settling_notes`` of every controller over the shortest
-        segment of constant f_d and k_e (reduced plant; the cell's holds are the
-        supervisor's): printed by ``check`` beside the margins (a run's own table then
-        says "not settled")."""
+        """The slow approaches of ``sampled_stability.settling_lines``: printed by ``check``
+        beside the margins (a run's own table then says "not settled"); the ringing tails
+        are :meth:`refusals`."""
+        return [line for refused, line in self._settling_lines() if not refused]
+
+    def _settling_lines(self) -> list[tuple[bool, str]]:
+        """``sampled_stability.settling_lines`` of every controller on
+        :meth:`_settling_cases` (reduced plant; the cell's holds are the supervisor's)."""
         if self.environment.has_geometry:
             return []
-        starts = self.environment.segment_times(self.duration)
-        segment = min(np.diff([*starts, self.duration]), default=self.duration)
-        stiffness_range, stiffnesses = self._checked_stiffnesses()
-        notes = []
+        cases = self._settling_cases()
+        lines = []
         for controller in self.controllers:
-            notes += settling_notes(
+            lines += settling_lines(
                 controller,
                 period=self.environment.control_period,
                 sensor=self.sensor,
-                stiffness_range=stiffness_range,
-                stiffnesses=stiffnesses,
-                segment=float(segment),
+                cases=cases,
             )
-        return notes
+        return lines
+
+    def _settling_cases(self) -> list[tuple[float, float, float]]:
+        """(k_e, segment [s], excitation) of each segment of constant f_d and k_e the run
+        reaches: the excitation is the change of the force the segment starts with as a
+        fraction of its f_d (1 for the first press; |f_2 - f_1| / f_2 at an f_d step; at a
+        stiffness step the force jumps to f_1 k_2 / k_1 at once), at least 1; and the grid
+        of a declared stiffness range on the shortest segment, from rest."""
+        environment = self.environment
+        starts = environment.segment_times(self.duration)
+        ends = [*starts[1:], self.duration]
+        cases = []
+        settled, stiffness_before = 0.0, None
+        for start, end in zip(starts, ends, strict=True):
+            force = environment.desired_force.value_at(start)
+            stiffness = environment.stiffness.value_at(start)
+            jumped = settled if stiffness_before is None else settled * stiffness / stiffness_before
+            if force > 0:
+                cases.append((stiffness, end - start, max(1.0, abs(force - jumped) / force)))
+            settled, stiffness_before = force, stiffness
+        shortest = min(
+            (end - start for start, end in zip(starts, ends, strict=True)), default=self.duration
+        )
+        declared, _ = self._checked_stiffnesses()
+        if declared is not None:
+            cases += [(k, shortest, 1.0) for k in stiffness_grid(declared, [])]
+        return cases
 
     def _validate(self) -> None:
         if not isinstance(self.description, str):

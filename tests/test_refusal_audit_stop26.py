@@ -165,3 +165,109 @@ def test_the_prior_force_with_an_offset_is_the_impedance_equilibrium() -> None:
     assert (
         seraji_prior_force(config, stiffness=500.0, desired_force=5.0, reference_offset=-0.01) == 0
     )
+
+
+# The ringing tail: the check's poles passed IC, Duan2018 and Jung2004 loops at ζ 0.01-0.1
+# decaying at 1.0-1.5 1/s (the ringing floor is 1 1/s) whose runs still swung 2-24 % about
+# f_d at the end of a 3-4 s segment. The sampled loop's step response, per segment, now
+# refuses a swing above RINGING_TAIL_FACTOR settling bands and notes a smaller one.
+
+DUAN = (
+    "!DuanAdaptiveImpedance {name: Duan2018, impedance: {mass: 1.9543, damping: 283.201}, "
+    "sigma: 0.094238}"
+)
+IC_LIGHT = "!ConstantImpedance {name: IC, impedance: {mass: 3.896, damping: 26.85}}"
+JUNG = (
+    "!JungAdaptiveReference {name: Jung2004, impedance: {mass: 5.3616, damping: 407.901}, "
+    "eta: 0.469442}"
+)
+
+
+def _ringing(tmp_path, controller: str, forces: str, stiffness: str, period: float, duration):
+    path = tmp_path / "ringing.yaml"
+    path.write_text(
+        f"description: ringing\nduration: {duration}\nenvironment:\n"
+        f"  desired_force: {forces}\n  stiffness: {stiffness}\n  control_period: {period}\n"
+        f"controllers:\n  - {controller}\n"
+    )
+    return str(path)
+
+
+def _tails(scenario) -> list[float]:
+    """Each segment's max |f - f_d| / f_d over its last 20 %, from a Drake run [%]."""
+    columns = simulate_controller(scenario, scenario.controllers[0]).columns
+    t, f, f_d = columns["time"], columns["contact_force"], columns["desired_force"]
+    starts = scenario.environment.segment_times(scenario.duration)
+    tails = []
+    for start, end in zip(starts, [*starts[1:], scenario.duration], strict=True):
+        window = (t >= start + 0.8 * (end - start)) & (t < end)
+        tails.append(100 * float(np.abs(f[window] - f_d[window]).max() / f_d[window].max()))
+    return tails
+
+
+def _swing(line: str) -> float:
+    import re
+
+    return float(re.search(r"still swings ([0-9.]+) %", line).group(1))
+
+
+def test_a_ringing_tail_beyond_twice_the_band_is_refused_in_one_line(tmp_path) -> None:
+    """Duan2018 at σ = 0.094 on 2608 N/m (then 26078 N/m at 3 s): its first segment's tail
+    swings 6.4 % about f_d, in the check's step response and in the Drake run alike; the
+    line names the controller, the mode, the k_e and the pole."""
+    path = _ringing(
+        tmp_path,
+        DUAN,
+        "{times: [0.0], values: [1.0]}",
+        "{times: [0.0, 3.0], values: [2607.8, 26078.0]}",
+        0.001,
+        6.0,
+    )
+    with pytest.raises(ScenarioError) as refused:
+        load_scenario(path)
+    line = str(refused.value)
+    assert "Duan2018: adaptive-damping mode rings at k_e = 2607.8 N/m" in line
+    assert "sampled pole z = " in line and "zeta = " in line and "\n" not in line
+    _, unchecked = load_scenario(path, check_stability=False)
+    first, second = _tails(unchecked)
+    assert _swing(line) == pytest.approx(first, abs=0.1)
+    assert first > 4.0 > 0.1 > second  # the stiff segment settles; the soft one rings
+
+
+def test_a_swing_within_twice_the_band_loads_with_a_note(tmp_path) -> None:
+    """IC at b_d = 26.85, m_d = 3.9 on 37566 N/m (ζ = 0.011, 1.04 1/s): the tail swings
+    3.6 %, outside the ±2 % band but within twice it (where the linear loop may over-predict
+    a clamped or contact-losing run): a note naming the swing, not a refusal."""
+    path = _ringing(
+        tmp_path,
+        IC_LIGHT,
+        "{times: [0.0], values: [5.0]}",
+        "{times: [0.0], values: [37566.3]}",
+        0.001,
+        4.0,
+    )
+    _, scenario = load_scenario(path)
+    (note,) = scenario.settling_notes()
+    assert note.startswith("IC: IC mode may ring at k_e = 37566.3 N/m")
+    (tail,) = _tails(scenario)
+    assert _swing(note) == pytest.approx(tail, abs=0.15)
+    assert 2.0 < tail < 4.0
+
+
+def test_an_fd_step_down_is_checked_at_its_own_size(tmp_path) -> None:
+    """Jung2004 on 1353 N/m: the first press to 1 N ends 2.8 % off (a note alone), but the
+    step to 0.25 N swings three times its own f_d about it, and the run's tail there is
+    14 %: refused; with f_d held at 1 N the same loop loads with its note."""
+    stiffness = "{times: [0.0], values: [1353.08]}"
+    path = _ringing(
+        tmp_path, JUNG, "{times: [0.0, 3.0], values: [1.0, 0.25]}", stiffness, 0.002, 6.0
+    )
+    with pytest.raises(ScenarioError, match=r"the run's largest step \(3 x its f_d\) still swings"):
+        load_scenario(path)
+    _, unchecked = load_scenario(path, check_stability=False)
+    first, second = _tails(unchecked)
+    assert 2.0 < first < 4.0 and second > 4.0
+    held = _ringing(tmp_path, JUNG, "{times: [0.0], values: [1.0]}", stiffness, 0.002, 3.0)
+    _, scenario = load_scenario(held)
+    (note,) = scenario.settling_notes()
+    assert "may ring" in note

@@ -143,6 +143,7 @@ __all__ = [
     "RINGING_DAMPING_RATIO",
     "RINGING_DECAY_RATE",
     "RINGING_PERIOD",
+    "RINGING_TAIL_FACTOR",
     "SETTLING_BAND",
     "SampledStabilityError",
     "StabilityMargin",
@@ -151,7 +152,9 @@ __all__ = [
     "check_controller",
     "check_margins",
     "format_margins",
+    "settling_lines",
     "settling_notes",
+    "step_tail",
     "step_remaining",
     "stiffness_grid",
 ]
@@ -164,6 +167,12 @@ MIN_DECAY_RATE = 0.05
 RINGING_DAMPING_RATIO = 0.1
 #: [1/s]: see RINGING_DAMPING_RATIO.
 RINGING_DECAY_RATE = 1.0
+#: A from-rest loop whose step response still swings about f_d by more than this many
+#: settling bands in the last 20 % of its shortest segment is refused (:func:`settling_lines`);
+#: up to it, a note. The linear loop leaves out the anti-windup clamps and contact loss that
+#: shrink a swing: Jung2004 at η = 0.5, b_d = 50 on 500 N/m is predicted at 2.47 % and runs
+#: at 1.52 % (its ψ clamp saturates early), inside the band.
+RINGING_TAIL_FACTOR = 2.0
 #: ... or an oscillatory pole of period at most this [s] below RINGING_DECAY_RATE, at any ζ:
 #: a full cycle within the 3 s it takes to decay to 5 % (module docstring, "Ringing floor").
 RINGING_PERIOD = 3.0
@@ -466,6 +475,48 @@ SETTLING_BAND = 0.02
 _TAIL_POINTS = 50
 
 
+def step_tail(
+    controller: DiscreteController,
+    *,
+    stiffness: float,
+    period: float,
+    sensor: SensorParams | None = None,
+    steps: int,
+) -> tuple[float, bool, np.ndarray | None]:
+    """(remaining, swings, A) of the loop's step response from rest over the last 20 % of
+    ``steps`` samples: how far its true force still is from the final value, as a fraction
+    of it (the linear loop of :func:`closed_loop_matrix` driven by e_f = y - f_d,
+    z(k+1) = A z + b f_d, f = c z, so max |g A^n b| / |g b| with g = c (I - A)⁻¹, n in the
+    last 20 %; it sees each mode's residue, not only the slowest pole), whether the error
+    g A^n b changes sign there (the force swings about its final value: ringing, not a slow
+    approach), and the closed-loop matrix. A stable loop with D = 0 ((nan, False, None)
+    otherwise)."""
+    if controller.D != 0 or steps < 1:
+        return math.nan, False, None
+    a, noise_input, c = closed_loop_system(
+        controller, stiffness=stiffness, period=period, sensor=sensor
+    )
+    size, b = a.shape[0], -noise_input
+    try:
+        g = np.linalg.solve((np.eye(size) - a).T, c)
+    except np.linalg.LinAlgError:
+        return math.nan, False, None
+    final = float(g @ b)
+    if not (math.isfinite(final) and final != 0.0):
+        return math.nan, False, None
+    start = max(1, int(round(0.8 * steps)))
+    stride = max(1, (steps - start) // _TAIL_POINTS)
+    v = np.linalg.matrix_power(a, start) @ b
+    hop = np.linalg.matrix_power(a, stride)
+    tail = []
+    for _ in range(start, steps + 1, stride):
+        tail.append(float(g @ v))
+        v = hop @ v
+    tail = np.asarray(tail)
+    swings = bool(np.any(tail[:-1] * tail[1:] < 0.0))
+    return float(np.abs(tail).max()) / abs(final), swings, a
+
+
 def step_remaining(
     controller: DiscreteController,
     *,
@@ -474,73 +525,104 @@ def step_remaining(
     sensor: SensorParams | None = None,
     steps: int,
 ) -> float:
-    """How far the loop's true force still is from its final value over the last 20 % of
-    ``steps`` samples after a step of f_d from rest, as a fraction of that final value: the
-    linear loop of :func:`closed_loop_matrix` driven by e_f = y - f_d (z(k+1) = A z + b f_d,
-    f = c z), so max |g A^n b| / |g b| with g = c (I - A)⁻¹, n in the last 20 %. It sees
-    each mode's residue, not only the slowest pole. A stable loop with D = 0 (nan
-    otherwise)."""
-    if controller.D != 0 or steps < 1:
-        return math.nan
-    a, noise_input, c = closed_loop_system(
-        controller, stiffness=stiffness, period=period, sensor=sensor
+    """:func:`step_tail`'s remaining fraction alone (nan where it has none)."""
+    remaining, _, _ = step_tail(
+        controller, stiffness=stiffness, period=period, sensor=sensor, steps=steps
     )
-    size, b = a.shape[0], -noise_input
-    try:
-        g = np.linalg.solve((np.eye(size) - a).T, c)
-    except np.linalg.LinAlgError:
-        return math.nan
-    final = float(g @ b)
-    if not (math.isfinite(final) and final != 0.0):
-        return math.nan
-    start = max(1, int(round(0.8 * steps)))
-    stride = max(1, (steps - start) // _TAIL_POINTS)
-    v = np.linalg.matrix_power(a, start) @ b
-    hop = np.linalg.matrix_power(a, stride)
-    worst = 0.0
-    for _ in range(start, steps + 1, stride):
-        worst = max(worst, abs(float(g @ v)))
-        v = hop @ v
-    return worst / abs(final)
+    return remaining
 
 
-def settling_notes(
+def _swinging_pole(a: np.ndarray, period: float) -> complex:
+    """The least-decaying oscillatory pole of A (Im z != 0, or z < 0), upper half plane."""
+    poles = [complex(z) for z in np.linalg.eigvals(a)]
+    swinging = [z for z in poles if abs(z.imag) > 1e-12 * abs(z) or z.real < 0]
+    z = max(swinging or poles, key=abs)
+    return z if z.imag >= 0 else z.conjugate()
+
+
+def settling_lines(
     config,
     *,
     period: float,
     sensor: SensorParams | None = None,
-    stiffness_range: tuple[float, float] | None = None,
-    stiffnesses: Iterable[float] = (),
-    segment: float,
-) -> list[str]:
-    """At most one line: a controller whose loop runs from the first sample (IC, Duan, Jung:
-    one linear mode, no fuzzy family, no transient) and whose step response is still outside
-    SETTLING_BAND at the end of a ``segment`` [s] (:func:`step_remaining`), on the k_e of
-    the grid where it is furthest: the check passes it (it is stable), but the run will not
-    settle. AVIC's modes start elsewhere than from rest (the fuzzy press, then PI near
-    f_d) and Seraji's frozen-estimate loop is not its first press, so they get none."""
+    cases: Iterable[tuple[float, float, float]],
+) -> list[tuple[bool, str]]:
+    """At most one (refused, line): a controller whose loop runs from the first sample (IC,
+    Duan, Jung: one linear mode, no fuzzy family, no transient) and whose step response is
+    still outside SETTLING_BAND in the last 20 % of a segment (:func:`step_tail`), on the
+    case where it is furthest. ``cases`` are (k_e [N/m], segment [s], excitation): each
+    segment of the run on its k_e, and the grid of a declared stiffness range on the
+    shortest segment. The margins pass it (it is stable); a slow approach is a note (the
+    run will not settle), a tail that swings about f_d by more than RINGING_TAIL_FACTOR
+    bands is a refusal: it rings through the segment, a limit cycle to whoever reads the
+    run (an audit: IC, Duan2018 and Jung2004 with poles at ζ 0.01-0.1 decaying at 1.0-1.5
+    1/s, above the ringing floor's 1 1/s, still swung 3-24 % of f_d in the last second of
+    3-4 s), and a smaller swing a note. The excitation scales the step: the change of the
+    force a segment starts with, as a fraction of its f_d (1 for the first press; 3 for f_d
+    1 -> 0.25, whose swing about 0.25 N is four times that of a press to it;
+    ``Scenario._settling_cases``). AVIC's modes start elsewhere than from rest (the fuzzy
+    press, then PI near f_d) and Seraji's frozen-estimate loop is not its first press, so
+    they get none."""
     if not isinstance(config, ConstantImpedance | DuanAdaptiveImpedance | JungAdaptiveReference):
         return []
     loops = [loop for loop in controller_loops(config, period) if loop.damping is None]
     if len(loops) != 1 or loops[0].transient:
         return []
     (loop,) = loops
-    steps = int(round(segment / period))
     worst = None
-    for k in stiffness_grid(stiffness_range, stiffnesses):
-        remaining = step_remaining(
+    for k, segment, excitation in cases:
+        steps = int(round(segment / period))
+        remaining, swings, a = step_tail(
             loop.controller, stiffness=k, period=period, sensor=sensor, steps=steps
         )
+        remaining *= excitation
         if math.isfinite(remaining) and (worst is None or remaining > worst[0]):
-            worst = (remaining, k)
+            worst = (remaining, k, swings, a, segment, excitation)
     if worst is None or worst[0] <= SETTLING_BAND:
         return []
+    remaining, k, swings, a, segment, excitation = worst
+    band = f"outside the +-{100 * SETTLING_BAND:g} % settling band"
+    if swings:
+        z = _swinging_pole(a, period)
+        decay, zeta = pole_decay_and_damping(z, period)
+        refused = remaining > RINGING_TAIL_FACTOR * SETTLING_BAND
+        what = "rings" if refused else "may ring"
+        return [
+            (
+                refused,
+                f"{config.name}: {loop.mode} mode {what} at k_e = {k:.6g} N/m, T = {period:g} "
+                f"s: {_step_text(excitation)} still swings {100 * remaining:.3g} % about its "
+                f"final force in the last 20 % of a {segment:g} s segment (the sampled loop's step "
+                f"response), {band}; sampled pole z = {z.real:.6g}{z.imag:+.6g}j, zeta = "
+                f"{zeta:.3g}, period {_period_text(z, period)}, decay {decay:.4g} 1/s"
+                + (
+                    ""
+                    if refused
+                    else f" (refused above {100 * RINGING_TAIL_FACTOR * SETTLING_BAND:g} %: "
+                    "the linear loop leaves out the clamps and contact loss that shrink a swing)"
+                ),
+            )
+        ]
     return [
-        f"{config.name}: {loop.mode} mode is stable but slow: a step of f_d is still "
-        f"{100 * worst[0]:.3g} % from its final force in the last 20 % of a {segment:g} s "
-        f"segment on k_e = {worst[1]:.4g} N/m (the sampled loop's step response), outside "
-        f"the +-{100 * SETTLING_BAND:g} % settling band"
+        (
+            False,
+            f"{config.name}: {loop.mode} mode is stable but slow: "
+            f"{_step_text(excitation)} is still {100 * remaining:.3g} % from its final force "
+            f"in the last 20 % of a {segment:g} s segment on k_e = {k:.4g} N/m (the sampled "
+            f"loop's step response), {band}",
+        )
     ]
+
+
+def _step_text(excitation: float) -> str:
+    if excitation == 1.0:
+        return "a step of f_d"
+    return f"the run's largest step ({excitation:.3g} x its f_d)"
+
+
+def settling_notes(config, **kwargs) -> list[str]:
+    """:func:`settling_lines` that load with a word: a slow approach, not a ringing tail."""
+    return [line for refused, line in settling_lines(config, **kwargs) if not refused]
 
 
 def _oscillation_frequency(z: complex, period: float) -> float:
