@@ -19,7 +19,15 @@ from avic_drake.tasks import RunTask, simulate_tasks
 NOISY = ("sensor.noise_std=0.2", "sensor.delay=0.002", "sensor.lag_time_constant=0.003")
 #: A 1000x stiffness step: the force jumps past max(100 f_d, 100 N) = 500 N at t = 0.2 s;
 #: the sampled-loop check accepts IC at 5e5 N/m, so only the watchdog catches it.
-OUT_OF_ENVELOPE = ("environment.stiffness={times: [0.0, 0.2], values: [500.0, 5.0e+5]}",)
+# The surface comes at the pad at 1 m/s (unknown to IC, b_d = 2000): the force needed to
+# retract that fast, f_d + b_d v = 2005 N, leaves the envelope of 500 N. (A 1000x stiffness
+# step, the earlier case, is now inside the envelope: it scales with the step.)
+OUT_OF_ENVELOPE = (
+    "environment.stiffness={times: [0.0], values: [5.0e+4]}",
+    "environment.surface={velocity: -1.0}",
+    "environment.reference_follows_surface=false",
+    "controllers[0].impedance.damping=2000.0",
+)
 
 
 def _noisy_tasks() -> list[RunTask]:
@@ -155,7 +163,7 @@ def test_an_out_of_envelope_run_is_reported_diverged_by_both_engines():
     (ours,) = simulate_tasks_batched([task])
     (theirs,) = simulate_tasks([task])  # the diagram's watchdog raises; simulate_tasks reports
     assert ours.diverged == theirs.diverged
-    assert "t = 0.2000 s: measured_force" in ours.diverged
+    assert "t = 0.0120 s: measured_force" in ours.diverged
     assert ours.summary.as_dict() == theirs.summary.as_dict()
     assert not ours.summary.stable and ours.summary.instability.startswith("diverged")
     assert run_cost(ours) == math.inf and ours.error is None

@@ -168,8 +168,10 @@ RINGING_DAMPING_RATIO = 0.1
 #: [1/s]: see RINGING_DAMPING_RATIO.
 RINGING_DECAY_RATE = 1.0
 #: A from-rest loop whose step response still swings about f_d by more than this many
-#: settling bands in the last 20 % of its shortest segment is refused (:func:`settling_lines`);
-#: up to it, a note. The linear loop leaves out the anti-windup clamps and contact loss that
+#: settling bands in the last 20 % of a segment, on a pole of ζ < RINGING_DAMPING_RATIO, is
+#: refused (:func:`settling_lines`); a smaller swing, or a better damped one (ζ = 0.22 at
+#: b_d = 10 still swings 19 % at the end of a 0.4 s run: slow for the run, not ringing), a
+#: note. The linear loop leaves out the anti-windup clamps and contact loss that
 #: shrink a swing: Jung2004 at η = 0.5, b_d = 50 on 500 N/m is predicted at 2.47 % and runs
 #: at 1.52 % (its ψ clamp saturates early), inside the band.
 RINGING_TAIL_FACTOR = 2.0
@@ -553,13 +555,14 @@ def settling_lines(
     case where it is furthest. ``cases`` are (k_e [N/m], segment [s], excitation): each
     segment of the run on its k_e, and the grid of a declared stiffness range on the
     shortest segment. The margins pass it (it is stable); a slow approach is a note (the
-    run will not settle), a tail that swings about f_d by more than RINGING_TAIL_FACTOR
-    bands is a refusal: it rings through the segment, a limit cycle to whoever reads the
-    run (an audit: IC, Duan2018 and Jung2004 with poles at ζ 0.01-0.1 decaying at 1.0-1.5
-    1/s, above the ringing floor's 1 1/s, still swung 3-24 % of f_d in the last second of
-    3-4 s), and a smaller swing a note. The excitation scales the step: the change of the
-    force a segment starts with, as a fraction of its f_d (1 for the first press; 3 for f_d
-    1 -> 0.25, whose swing about 0.25 N is four times that of a press to it;
+    run will not settle), and so is a swing of a better damped pole. A tail that swings
+    about f_d by more than RINGING_TAIL_FACTOR bands on a pole of ζ < RINGING_DAMPING_RATIO
+    is a refusal: it rings through the segment, a limit cycle to whoever reads the run (an
+    audit: IC, Duan2018 and Jung2004 with poles at ζ 0.01-0.1 decaying at 1.0-1.5 1/s,
+    above the ringing floor's 1 1/s, still swung 3-24 % of f_d in the last second of 3-4
+    s); a smaller one a note. The excitation scales the step: the change of the force a
+    segment starts with, as a fraction of its f_d (1 for the first press; 3 for f_d 1 ->
+    0.25, whose swing about 0.25 N is four times that of a press to it;
     ``Scenario._settling_cases``). AVIC's modes start elsewhere than from rest (the fuzzy
     press, then PI near f_d) and Seraji's frozen-estimate loop is not its first press, so
     they get none."""
@@ -585,22 +588,26 @@ def settling_lines(
     if swings:
         z = _swinging_pole(a, period)
         decay, zeta = pole_decay_and_damping(z, period)
-        refused = remaining > RINGING_TAIL_FACTOR * SETTLING_BAND
-        what = "rings" if refused else "may ring"
+        light = zeta < RINGING_DAMPING_RATIO
+        refused = light and remaining > RINGING_TAIL_FACTOR * SETTLING_BAND
+        if refused:
+            why = ""
+        elif light:
+            why = (
+                f" (refused above {100 * RINGING_TAIL_FACTOR * SETTLING_BAND:g} %: the linear "
+                "loop leaves out the clamps and contact loss that shrink a swing)"
+            )
+        else:
+            why = f" (zeta >= {RINGING_DAMPING_RATIO:g}: slow for the segment, not ringing)"
         return [
             (
                 refused,
-                f"{config.name}: {loop.mode} mode {what} at k_e = {k:.6g} N/m, T = {period:g} "
-                f"s: {_step_text(excitation)} still swings {100 * remaining:.3g} % about its "
-                f"final force in the last 20 % of a {segment:g} s segment (the sampled loop's step "
-                f"response), {band}; sampled pole z = {z.real:.6g}{z.imag:+.6g}j, zeta = "
-                f"{zeta:.3g}, period {_period_text(z, period)}, decay {decay:.4g} 1/s"
-                + (
-                    ""
-                    if refused
-                    else f" (refused above {100 * RINGING_TAIL_FACTOR * SETTLING_BAND:g} %: "
-                    "the linear loop leaves out the clamps and contact loss that shrink a swing)"
-                ),
+                f"{config.name}: {loop.mode} mode {'rings' if refused else 'may ring'} at "
+                f"k_e = {k:.6g} N/m, T = {period:g} s: {_step_text(excitation)} still swings "
+                f"{100 * remaining:.3g} % about its final force in the last 20 % of a "
+                f"{segment:g} s segment (the sampled loop's step response), {band}; sampled "
+                f"pole z = {z.real:.6g}{z.imag:+.6g}j, zeta = {zeta:.3g}, period "
+                f"{_period_text(z, period)}, decay {decay:.4g} 1/s{why}",
             )
         ]
     return [
