@@ -272,6 +272,12 @@ def pole_decay_and_damping(pole: complex, period: float) -> tuple[float, float]:
     return -s.real, (-s.real / abs(s) if abs(s) > 0 else 0.0)
 
 
+def _oscillatory(z: complex) -> bool:
+    """Whether a sampled pole oscillates: complex, or real and negative (it alternates
+    every sample)."""
+    return abs(z.imag) > 1e-12 * abs(z) or z.real < 0
+
+
 def ringing_pole(poles: Iterable[complex], period: float) -> complex | None:
     """The least-decaying stable pole that rings: oscillatory (Im z != 0, or z < 0: it
     alternates every sample), 0 < decay < RINGING_DECAY_RATE, and ζ < RINGING_DAMPING_RATIO
@@ -280,7 +286,7 @@ def ringing_pole(poles: Iterable[complex], period: float) -> complex | None:
     worst = None
     for z in poles:
         z = complex(z)
-        if abs(z) == 0 or (abs(z.imag) <= 1e-12 * abs(z) and z.real > 0):
+        if abs(z) == 0 or not _oscillatory(z):
             continue
         decay, zeta = pole_decay_and_damping(z, period)
         visible = _oscillation_frequency(z, period) * RINGING_PERIOD >= 2.0 * math.pi
@@ -537,7 +543,7 @@ def step_remaining(
 def _swinging_pole(a: np.ndarray, period: float) -> complex:
     """The least-decaying oscillatory pole of A (Im z != 0, or z < 0), upper half plane."""
     poles = [complex(z) for z in np.linalg.eigvals(a)]
-    swinging = [z for z in poles if abs(z.imag) > 1e-12 * abs(z) or z.real < 0]
+    swinging = [z for z in poles if _oscillatory(z)]
     z = max(swinging or poles, key=abs)
     return z if z.imag >= 0 else z.conjugate()
 
