@@ -400,7 +400,7 @@ def run(
         sets.insert(0, f"duration={duration!r}")
     # The overrides apply before the scenario is validated: the cost checked is the run's.
     name, loaded = load_scenario(scenario, sets=sets, yaml_texts=override_yaml or [])
-    notes = loaded.notes()
+    notes = loaded.notes() + loaded.ringing_notes()
     long_run = long_run_note(loaded.run_cost())
     for note in [*notes, long_run] if long_run else notes:
         print(f"avic-drake: note: {note}", file=sys.stderr)

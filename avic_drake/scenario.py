@@ -38,6 +38,7 @@ from avic_drake.control.fuzzy import FuzzyDampingInference
 from avic_drake.control.noise_gain import noise_notes
 from avic_drake.control.sampled_stability import (
     SampledStabilityError,
+    SettlingLine,
     StabilityMargin,
     analyze_controller,
     check_margins,
@@ -191,7 +192,7 @@ class Scenario:
         leaves the run's force envelope before the sensor reports it
         (``baseline_loops.seraji_prior_peak_line``). ``validate`` raises the first."""
         lines = [line for refused, line in self._per_seraji(seraji_memory_line) if refused]
-        lines += [line for refused, line in self._settling_lines() if refused]
+        lines += [line.text for line in self._settling_lines() if line.refused]
         return lines + self._seraji_prior_peak_lines()
 
     def _seraji_prior_peak_lines(self) -> list[str]:
@@ -314,12 +315,18 @@ class Scenario:
 
     @_quiet_arithmetic
     def settling_notes(self) -> list[str]:
-        """The slow approaches of ``sampled_stability.settling_lines``: printed by ``check``
-        beside the margins (a run's own table then says "not settled"); the ringing tails
-        are :meth:`refusals`."""
-        return [line for refused, line in self._settling_lines() if not refused]
+        """The lines of ``sampled_stability.settling_lines`` that load (a slow approach, a
+        swing that may ring): printed by ``check`` beside the margins (a run's own table
+        then says "not settled"); the ringing tails are :meth:`refusals`."""
+        return [line.text for line in self._settling_lines() if not line.refused]
 
-    def _settling_lines(self) -> list[tuple[bool, str]]:
+    @_quiet_arithmetic
+    def ringing_notes(self) -> list[str]:
+        """The swings of :meth:`settling_notes` ("may ring"): ``run`` prints them too, since
+        its force will swing about f_d at the end of a segment."""
+        return [line.text for line in self._settling_lines() if line.swings and not line.refused]
+
+    def _settling_lines(self) -> list[SettlingLine]:
         """``sampled_stability.settling_lines`` of every controller on
         :meth:`_settling_cases` (reduced plant; the cell's holds are the supervisor's)."""
         if self.environment.has_geometry:

@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from avic_drake import cli
 from avic_drake.control.baseline_loops import seraji_prior_force
 from avic_drake.control.config import (
     AdaptiveVariableImpedance,
@@ -234,7 +235,7 @@ def test_a_ringing_tail_beyond_twice_the_band_is_refused_in_one_line(tmp_path) -
     assert first > 4.0 > 0.1 > second  # the stiff segment settles; the soft one rings
 
 
-def test_a_swing_within_twice_the_band_loads_with_a_note(tmp_path) -> None:
+def test_a_swing_within_twice_the_band_loads_with_a_note(tmp_path, capsys) -> None:
     """IC at b_d = 26.85, m_d = 3.9 on 37566 N/m (ζ = 0.011, 1.04 1/s): the tail swings
     3.6 %, outside the ±2 % band but within twice it (where the linear loop may over-predict
     a clamped or contact-losing run): a note naming the swing, not a refusal."""
@@ -252,6 +253,12 @@ def test_a_swing_within_twice_the_band_loads_with_a_note(tmp_path) -> None:
     (tail,) = _tails(scenario)
     assert _swing(note) == pytest.approx(tail, abs=0.15)
     assert 2.0 < tail < 4.0
+    # `run` says it too (a slow approach it leaves to `check`).
+    assert scenario.ringing_notes() == [note]
+    assert cli.main(["run", path, "--output", str(tmp_path / "out")]) == 0
+    assert f"avic-drake: note: {note}" in capsys.readouterr().err
+    _, paper = load_scenario("paper_6_1")
+    assert paper.settling_notes() and not paper.ringing_notes()  # IC's slow approach
 
 
 def test_an_fd_step_down_is_checked_at_its_own_size(tmp_path) -> None:
@@ -262,7 +269,9 @@ def test_an_fd_step_down_is_checked_at_its_own_size(tmp_path) -> None:
     path = _ringing(
         tmp_path, JUNG, "{times: [0.0, 3.0], values: [1.0, 0.25]}", stiffness, 0.002, 6.0
     )
-    with pytest.raises(ScenarioError, match=r"the run's largest step \(3 x its f_d\) still swings"):
+    with pytest.raises(
+        ScenarioError, match=r"the step a segment starts with \(3 x its f_d\) still swings"
+    ):
         load_scenario(path)
     _, unchecked = load_scenario(path, check_stability=False)
     first, second = _tails(unchecked)

@@ -118,6 +118,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import typing
 from collections.abc import Iterable, Sequence
 
 import numpy as np
@@ -152,8 +153,8 @@ __all__ = [
     "check_controller",
     "check_margins",
     "format_margins",
+    "SettlingLine",
     "settling_lines",
-    "settling_notes",
     "step_tail",
     "step_remaining",
     "stiffness_grid",
@@ -548,14 +549,23 @@ def _swinging_pole(a: np.ndarray, period: float) -> complex:
     return z if z.imag >= 0 else z.conjugate()
 
 
+class SettlingLine(typing.NamedTuple):
+    """One line of :func:`settling_lines`: refused at load, a tail that swings about f_d
+    (``run`` prints the ones that load), and the text."""
+
+    refused: bool
+    swings: bool
+    text: str
+
+
 def settling_lines(
     config,
     *,
     period: float,
     sensor: SensorParams | None = None,
     cases: Iterable[tuple[float, float, float]],
-) -> list[tuple[bool, str]]:
-    """At most one (refused, line): a controller whose loop runs from the first sample (IC,
+) -> list[SettlingLine]:
+    """At most one :class:`SettlingLine`: a controller whose loop runs from the first sample (IC,
     Duan, Jung: one linear mode, no fuzzy family, no transient) and whose step response is
     still outside SETTLING_BAND in the last 20 % of a segment (:func:`step_tail`), on the
     case where it is furthest. ``cases`` are (k_e [N/m], segment [s], excitation): each
@@ -606,8 +616,9 @@ def settling_lines(
         else:
             why = f" (zeta >= {RINGING_DAMPING_RATIO:g}: slow for the segment, not ringing)"
         return [
-            (
+            SettlingLine(
                 refused,
+                True,
                 f"{config.name}: {loop.mode} mode {'rings' if refused else 'may ring'} at "
                 f"k_e = {k:.6g} N/m, T = {period:g} s: {_step_text(excitation)} still swings "
                 f"{100 * remaining:.3g} % about its final force in the last 20 % of a "
@@ -617,7 +628,8 @@ def settling_lines(
             )
         ]
     return [
-        (
+        SettlingLine(
+            False,
             False,
             f"{config.name}: {loop.mode} mode is stable but slow: "
             f"{_step_text(excitation)} is still {100 * remaining:.3g} % from its final force "
@@ -628,14 +640,10 @@ def settling_lines(
 
 
 def _step_text(excitation: float) -> str:
+    """The step a settling line names: a press to f_d, or a larger change of force."""
     if excitation == 1.0:
         return "a step of f_d"
-    return f"the run's largest step ({excitation:.3g} x its f_d)"
-
-
-def settling_notes(config, **kwargs) -> list[str]:
-    """:func:`settling_lines` that load with a word: a slow approach, not a ringing tail."""
-    return [line for refused, line in settling_lines(config, **kwargs) if not refused]
+    return f"the step a segment starts with ({excitation:.3g} x its f_d)"
 
 
 def _oscillation_frequency(z: complex, period: float) -> float:
